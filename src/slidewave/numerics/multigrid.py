@@ -1,0 +1,92 @@
+"""One generic geometric-multigrid V-cycle; operators are passed in (Basilisk's idea).
+
+A problem supplies, per level, a coefficient pytree and four functions:
+``apply(c, x)`` (the operator), ``smooth(c, x, b, reverse)`` (one smoothing sweep; ``reverse`` runs the colours backwards),
+``restrict(c_fine, r)`` and ``prolong(c_fine, e)`` (transfers between a level and the next
+coarser one). The coarsest level is solved directly with a dense Cholesky factorisation of
+the assembled operator (a few hundred unknowns at most), which keeps the cycle robust at
+coefficient jumps of 1e6-1e8 (NUMERICS-NOTES).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import jax
+import jax.numpy as jnp
+from jax import lax
+
+
+@dataclass(frozen=True)
+class MGOps:
+    apply: Callable
+    smooth: Callable
+    restrict: Callable
+    prolong: Callable
+    pre: int = 2
+    post: int = 2
+
+
+def _flatten(x):
+    leaves, treedef = jax.tree_util.tree_flatten(x)
+    shapes = [l.shape for l in leaves]
+    flat = jnp.concatenate([l.ravel() for l in leaves])
+    return flat, (treedef, shapes)
+
+
+def _unflatten(flat, meta):
+    treedef, shapes = meta
+    out, k = [], 0
+    for s in shapes:
+        n = 1
+        for d in s:
+            n *= d
+        out.append(flat[k:k + n].reshape(s))
+        k += n
+    return jax.tree_util.tree_unflatten(treedef, out)
+
+
+def dense_factor(apply: Callable, coeffs: Any, like: Any, singular: bool = False):
+    """Assemble the coarsest operator densely and return a solve function ``b -> x``.
+
+    ``like`` is a pytree of zeros with the unknowns' shapes. With ``singular`` the constant
+    null space (all-Neumann pressure) is removed by adding the projector onto constants.
+    """
+    flat0, meta = _flatten(like)
+    n = flat0.size
+    eye = jnp.eye(n, dtype=flat0.dtype)
+    cols = jax.vmap(lambda e: _flatten(apply(coeffs, _unflatten(e, meta)))[0])(eye)
+    a = cols.T
+    a = 0.5 * (a + a.T)
+    if singular:
+        scale = jnp.maximum(jnp.max(jnp.abs(jnp.diag(a))), 1e-300)
+        a = a + scale * jnp.ones((n, n)) / n
+    # tiny relative shift keeps Cholesky alive for round-off-level indefiniteness
+    a = a + 1e-14 * jnp.max(jnp.abs(jnp.diag(a))) * eye
+    chol = jax.scipy.linalg.cho_factor(a, lower=True)
+
+    def solve(b):
+        fb, _ = _flatten(b)
+        return _unflatten(jax.scipy.linalg.cho_solve(chol, fb), meta)
+
+    return solve
+
+
+def _sweeps(ops: MGOps, c, x, b, n, reverse):
+    # each sweep is its own loop body: fusing consecutive sweeps was 3-4x slower on CPU
+    return lax.fori_loop(0, n, lambda _, xx: ops.smooth(c, xx, b, reverse), x)
+
+
+def vcycle(ops: MGOps, levels: list, coarse_solve: Callable, b, level: int = 0):
+    """One V-cycle for A x = b starting from x = 0 (a linear, symmetric preconditioner)."""
+    c = levels[level]
+    if level == len(levels) - 1:
+        return coarse_solve(b)
+    x = jax.tree_util.tree_map(jnp.zeros_like, b)
+    x = _sweeps(ops, c, x, b, ops.pre, False)
+    r = jax.tree_util.tree_map(jnp.subtract, b, ops.apply(c, x))
+    ec = vcycle(ops, levels, coarse_solve, ops.restrict(c, r), level + 1)
+    x = jax.tree_util.tree_map(jnp.add, x, ops.prolong(c, ec))
+    # post-smoothing in reverse colour order keeps the cycle symmetric (a valid CG preconditioner)
+    x = _sweeps(ops, c, x, b, ops.post, True)
+    return x

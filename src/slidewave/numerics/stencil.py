@@ -1,0 +1,97 @@
+"""Small array helpers shared by the MAC operators (pads, differences, transfers).
+
+All are shape-generic (any axis, 2D or 3D) and use zero padding or explicit slices, which XLA
+on CPU handles far better than edge padding or linear transposes (NUMERICS-NOTES).
+"""
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+
+def sl(ndim: int, axis: int, s) -> tuple:
+    idx = [slice(None)] * ndim
+    idx[axis] = s
+    return tuple(idx)
+
+
+def pad0(x, axis: int, lo: int = 1, hi: int = 1):
+    w = [(0, 0)] * x.ndim
+    w[axis] = (lo, hi)
+    return jnp.pad(x, w)
+
+
+def diff(x, axis: int):
+    n = x.ndim
+    return x[sl(n, axis, slice(1, None))] - x[sl(n, axis, slice(None, -1))]
+
+
+def ghost_pad(x, axis: int, s_lo: float, s_hi: float):
+    """Append one ghost layer at each end along ``axis``: ghost = sign * adjacent value."""
+    n = x.ndim
+    first = x[sl(n, axis, slice(0, 1))]
+    last = x[sl(n, axis, slice(-1, None))]
+    return jnp.concatenate([s_lo * first, x, s_hi * last], axis=axis)
+
+
+def ghost_pad_t(z, axis: int, s_lo: float, s_hi: float):
+    """Transpose of ``ghost_pad``."""
+    n = z.ndim
+    inner = z[sl(n, axis, slice(1, -1))]
+    inner = inner.at[sl(n, axis, 0)].add(s_lo * z[sl(n, axis, 0)])
+    inner = inner.at[sl(n, axis, -1)].add(s_hi * z[sl(n, axis, -1)])
+    return inner
+
+
+def diff_t(y, axis: int):
+    """Transpose of ``diff``: maps n values back to n + 1."""
+    return -diff(pad0(y, axis), axis)
+
+
+def avg(x, axis: int):
+    n = x.ndim
+    return 0.5 * (x[sl(n, axis, slice(1, None))] + x[sl(n, axis, slice(None, -1))])
+
+
+def avg_t(y, axis: int):
+    """Transpose of ``avg``."""
+    z = pad0(y, axis)
+    n = z.ndim
+    return 0.5 * (z[sl(n, axis, slice(1, None))] + z[sl(n, axis, slice(None, -1))])
+
+
+def block_sum(x):
+    """Sum over 2x2(x2) blocks of a cell field (restriction of integrated quantities)."""
+    s = x.shape
+    if x.ndim == 2:
+        return x.reshape(s[0] // 2, 2, s[1] // 2, 2).sum(axis=(1, 3))
+    return x.reshape(s[0] // 2, 2, s[1] // 2, 2, s[2] // 2, 2).sum(axis=(1, 3, 5))
+
+
+def block_mean(x):
+    return block_sum(x) / (2 ** x.ndim)
+
+
+def repeat2(x):
+    """Piecewise-constant prolongation of a cell field."""
+    for a in range(x.ndim):
+        x = jnp.repeat(x, 2, axis=a)
+    return x
+
+
+def pair_sum(x, axis: int):
+    """Sum neighbouring pairs along ``axis`` (length must be even)."""
+    s = list(x.shape)
+    s[axis : axis + 1] = [s[axis] // 2, 2]
+    return x.reshape(s).sum(axis=axis + 1)
+
+
+def parity(shape, axes=None):
+    """Sum of indices (mod 2) over the given axes as an integer array."""
+    import numpy as np
+
+    axes = range(len(shape)) if axes is None else axes
+    p = np.zeros(shape, dtype=np.int64)
+    for a in axes:
+        idx = np.arange(shape[a]).reshape([-1 if k == a else 1 for k in range(len(shape))])
+        p = p + idx
+    return p % 2

@@ -1,0 +1,281 @@
+"""Implicit viscous stress: (rho V / dt) u - div(2 eta D(u)) V = rhs, all components coupled.
+
+The operator is written as A = M + B^T K B (B: velocity -> strain-rate components, K: the
+viscous weights), so it is symmetric positive definite by construction (NUMERICS-NOTES):
+the discrete dissipation Phi = sum eta D:D V over cells (normal and hoop strains) and over
+edges (shear strains), and A u = M u + grad Phi / 2 ... = M u + B^T K B u.
+
+- normal strains D_dd = du_d/dx_d at cells, K = 2 eta_c V_c;
+- hoop strain D_tt = u_r / r at cells (axisymmetric), K = 2 eta_c V_c;
+- shear strains D_de = (du_d/dx_e + du_e/dx_d)/2 on the edges, K = 4 eta_e V_e with eta_e the
+  harmonic mean of the cells touching the edge and V_e the dual (edge) volume, halved on walls;
+- walls through ghost values (no-slip: ghost = -u, free-slip / open / axis: ghost = +u);
+- fixed faces (walls, inlets, open-boundary normals, solid faces) are removed by a mask.
+
+Multigrid (NUMERICS-NOTES, robust at a 1e8 viscosity contrast): coarse eta and rho by
+arithmetic 2x2 averaging, prolongation linear across a face and constant along it, restriction
+its transpose, four-colour (per component red/black) Gauss-Seidel 2+2, dense coarsest solve.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..grid.mac import Grid
+from . import stencil as st
+from .boundary import Sides, tangential_sign
+from .krylov import pcg
+from .multigrid import MGOps, dense_factor, vcycle
+
+
+class VLevel(NamedTuple):
+    M: tuple  # per axis: rho V / dt on faces (0 where fixed)
+    Kc: jnp.ndarray  # 2 eta V at cells
+    Kh: jnp.ndarray  # 2 eta V / r^2 at cells (hoop), zeros if planar
+    Ke: tuple  # per pair (d, e), d < e: 4 eta_e V_e on edges
+    mask: tuple  # per axis: 1 unknown, 0 fixed
+    diag: tuple  # per axis
+    red: tuple  # per axis: checkerboard colour of the faces
+    inv_h: tuple  # 1/h per axis
+    cmask: tuple  # mask of the next coarser level (ones on the coarsest)
+
+
+def _pairs(ndim):
+    return [(d, e) for d in range(ndim) for e in range(d + 1, ndim)]
+
+
+class ViscousOperator:
+    """Static description (grid, boundary kinds) plus the level-wise operator functions."""
+
+    def __init__(self, grid: Grid, sides: Sides):
+        self.grid, self.sides = grid, sides
+        self.ndim = grid.ndim
+        self.axisym = grid.axisymmetric
+        self.signs = tuple((tangential_sign(a), tangential_sign(b)) for a, b in sides)
+
+    # --- strain map B and its transpose --------------------------------------------
+    def strain(self, c: VLevel, u):
+        nd = self.ndim
+        normal = tuple(st.diff(u[d], d) * c.inv_h[d] for d in range(nd))
+        hoop = st.avg(u[0], 0) if self.axisym else None
+        shear = []
+        for d, e in _pairs(nd):
+            gde = st.diff(st.ghost_pad(u[d], e, *self.signs[e]), e) * c.inv_h[e]
+            ged = st.diff(st.ghost_pad(u[e], d, *self.signs[d]), d) * c.inv_h[d]
+            shear.append(0.5 * (gde + ged))
+        return normal, hoop, tuple(shear)
+
+    def strain_t(self, c: VLevel, normal, hoop, shear):
+        nd = self.ndim
+        out = [st.diff_t(normal[d], d) * c.inv_h[d] for d in range(nd)]
+        if self.axisym:
+            out[0] = out[0] + st.avg_t(hoop, 0)
+        for k, (d, e) in enumerate(_pairs(nd)):
+            s = 0.5 * shear[k]
+            out[d] = out[d] + st.ghost_pad_t(st.diff_t(s, e) * c.inv_h[e], e, *self.signs[e])
+            out[e] = out[e] + st.ghost_pad_t(st.diff_t(s, d) * c.inv_h[d], d, *self.signs[d])
+        return out
+
+    def apply_raw(self, c: VLevel, u):
+        normal, hoop, shear = self.strain(c, u)
+        normal = tuple(c.Kc * n for n in normal)
+        hoop = c.Kh * hoop if self.axisym else None
+        shear = tuple(k * s for k, s in zip(c.Ke, shear))
+        v = self.strain_t(c, normal, hoop, shear)
+        return tuple(c.M[d] * u[d] + v[d] for d in range(self.ndim))
+
+    def apply(self, c: VLevel, u):
+        x = tuple(m * ui for m, ui in zip(c.mask, u))
+        y = self.apply_raw(c, x)
+        return tuple(m * yi + (1.0 - m) * ui for m, yi, ui in zip(c.mask, y, u))
+
+    # --- multigrid pieces ------------------------------------------------------------
+    def smooth(self, c: VLevel, u, b, reverse):
+        order = [(d, col) for d in range(self.ndim) for col in (0, 1)]
+        if reverse:
+            order = order[::-1]
+        u = list(u)
+        for d, col in order:
+            m = c.red[d] if col == 0 else 1.0 - c.red[d]
+            r = b[d] - self.apply(c, tuple(u))[d]
+            u[d] = u[d] + m * r / c.diag[d]
+        return tuple(u)
+
+    def prolong(self, c: VLevel, e):
+        out = []
+        for d in range(self.ndim):
+            x = e[d]
+            n = x.ndim
+            mid = st.avg(x, d)
+            nf = 2 * (x.shape[d] - 1) + 1
+            shp = list(x.shape)
+            shp[d] = nf
+            y = jnp.zeros(shp, x.dtype)
+            y = y.at[st.sl(n, d, slice(0, None, 2))].set(x)
+            y = y.at[st.sl(n, d, slice(1, None, 2))].set(mid)
+            for a in range(n):
+                if a != d:
+                    y = jnp.repeat(y, 2, axis=a)
+            out.append(y * c.mask[d])
+        return tuple(out)
+
+    def restrict(self, c: VLevel, r):
+        out = []
+        for d in range(self.ndim):
+            x = r[d] * c.mask[d]
+            n = x.ndim
+            for a in range(n):
+                if a != d:
+                    x = st.pair_sum(x, a)
+            even = x[st.sl(n, d, slice(0, None, 2))]
+            odd = x[st.sl(n, d, slice(1, None, 2))]
+            # transpose of fine[2I+1] = (coarse[I] + coarse[I+1]) / 2
+            even = even + 0.5 * (st.pad0(odd, d, 0, 1) + st.pad0(odd, d, 1, 0))
+            out.append(even * c.cmask[d])
+        return tuple(out)
+
+
+# --- geometry of the control volumes ---------------------------------------------------
+def _dual_len(n: int, h: float, on_nodes: bool) -> np.ndarray:
+    """Length of the control volume around each point along one axis."""
+    if not on_nodes:
+        return np.full(n, h)
+    w = np.full(n + 1, h)
+    w[0] = w[-1] = 0.5 * h
+    return w
+
+
+def _volume(grid: Grid, staggered: tuple[int, ...]) -> np.ndarray:
+    """Dual volume of points staggered (on nodes) along the axes in ``staggered``."""
+    nd = grid.ndim
+    v = np.ones([1] * nd)
+    for a in range(nd):
+        w = _dual_len(grid.shape[a], grid.dx[a], a in staggered)
+        if grid.axisymmetric and a == 0:
+            r = grid.nodes(0) if 0 in staggered else grid.centers(0)
+            w = w * r
+        v = v * w.reshape([-1 if k == a else 1 for k in range(nd)])
+    return v
+
+
+def _edge_eta(eta, d: int, e: int):
+    """Harmonic mean of the cells touching each (d, e) edge (edge-replicated at walls)."""
+    def rep(x, a):
+        n = x.ndim
+        return jnp.concatenate([x[st.sl(n, a, slice(0, 1))], x, x[st.sl(n, a, slice(-1, None))]], axis=a)
+
+    x = rep(rep(eta, d), e)
+    n = x.ndim
+    acc = 0.0
+    for sd in (slice(None, -1), slice(1, None)):
+        for se in (slice(None, -1), slice(1, None)):
+            idx = [slice(None)] * n
+            idx[d], idx[e] = sd, se
+            acc = acc + 1.0 / x[tuple(idx)]
+    return 4.0 / acc
+
+
+class ViscousSolver:
+    """Level hierarchy and GMG-preconditioned CG for the implicit viscous step."""
+
+    def __init__(self, grid: Grid, sides: Sides, tol: float, max_iter: int, coarsest_cells: int = 128):
+        from .pressure import n_levels
+
+        self.grid, self.sides, self.tol, self.max_iter = grid, sides, tol, max_iter
+        self.op = ViscousOperator(grid, sides)
+        self.nlev = n_levels(grid.shape, coarsest_cells)
+        self.grids = [grid]
+        for _ in range(self.nlev - 1):
+            self.grids.append(self.grids[-1].coarsen())
+        self.ops = MGOps(apply=self.op.apply, smooth=self.op.smooth,
+                         restrict=self.op.restrict, prolong=self.op.prolong)
+
+    def face_volume(self, d: int, level: int = 0) -> np.ndarray:
+        return _volume(self.grids[level], (d,))
+
+    def _make(self, g: Grid, M, Kc, eta, mask, cmask) -> VLevel:
+        nd = g.ndim
+        if g.axisymmetric:
+            Kh = Kc / jnp.asarray(g.centers(0).reshape(-1, 1) ** 2)
+        else:
+            Kh = jnp.zeros(())
+        Ke = tuple(4.0 * _edge_eta(eta, d, e) * jnp.asarray(_volume(g, (d, e))) for d, e in _pairs(nd))
+        red = tuple(jnp.asarray(st.parity(g.face_shape(d)) == 0, dtype=jnp.float64) for d in range(nd))
+        inv_h = tuple(1.0 / h for h in g.dx)
+        ones = tuple(jnp.ones(g.face_shape(d)) for d in range(nd))
+        c = VLevel(tuple(M), Kc, Kh, Ke, tuple(mask), ones, red, inv_h, cmask)
+        return c._replace(diag=self._diag(c))
+
+    def _diag(self, c: VLevel):
+        """Exact diagonal by probing with 2^ndim interleaved unit patterns per component."""
+        nd = self.grid.ndim
+        diag = []
+        for d in range(nd):
+            shp = c.mask[d].shape
+            acc = jnp.zeros(shp)
+            for code in range(2 ** nd):
+                bits = [(code >> a) & 1 for a in range(nd)]
+                pat = np.ones(shp)
+                for a in range(nd):
+                    idx = np.arange(shp[a]).reshape([-1 if k == a else 1 for k in range(nd)])
+                    pat = pat * ((idx % 2) == bits[a])
+                pat = jnp.asarray(pat)
+                probe = tuple(pat if k == d else jnp.zeros(c.mask[k].shape) for k in range(nd))
+                acc = acc + pat * self.op.apply(c, probe)[d]
+            diag.append(jnp.where(acc > 0, acc, 1.0))
+        return tuple(diag)
+
+    def levels(self, rho_face: tuple, eta, dt, mask: tuple):
+        """rho_face per axis (kg/m^3), eta at cells (Pa s), mask per axis (1 unknown)."""
+        nd = self.grid.ndim
+        out = []
+        g = self.grid
+        M = tuple(rho_face[d] * jnp.asarray(_volume(g, (d,))) / dt for d in range(nd))
+        Kc = 2.0 * eta * jnp.asarray(_volume(g, ()))
+        masks = [tuple(mask)]
+        for lev in range(1, self.nlev):
+            fm = masks[-1]
+            cm = []
+            for d in range(nd):
+                x = fm[d][st.sl(nd, d, slice(0, None, 2))]
+                for a in range(nd):
+                    if a != d:
+                        x = st.pair_sum(x, a)
+                cm.append(jnp.where(x > 0, 1.0, 0.0))
+            masks.append(tuple(cm))
+        for lev in range(self.nlev):
+            g = self.grids[lev]
+            cmask = masks[lev + 1] if lev + 1 < self.nlev else tuple(jnp.ones(g.face_shape(d)) for d in range(nd))
+            c = self._make(g, M, Kc, eta, masks[lev], cmask)
+            out.append(c)
+            if lev + 1 < self.nlev:
+                # lumped Galerkin mass and volume-weighted arithmetic viscosity on the coarse grid
+                Mm = tuple(m * 1.0 for m in M)
+                Mc = self.op.restrict(c._replace(mask=tuple(jnp.ones_like(m) for m in M),
+                                                 cmask=tuple(jnp.ones(self.grids[lev + 1].face_shape(d)) for d in range(nd))), Mm)
+                Kc = st.block_sum(Kc)
+                eta = Kc / (2.0 * jnp.asarray(_volume(self.grids[lev + 1], ())))
+                M = Mc
+        return out
+
+    def solve(self, rho_face: tuple, eta, dt, mask: tuple, rhs: tuple, u_fixed: tuple, x0: tuple):
+        """Solve A u = rhs on the unknown faces, u = u_fixed on the fixed ones.
+
+        rhs is the integrated right-hand side (N: rho V u*/dt + body forces V).
+        Returns (u, SolveInfo).
+        """
+        lv = self.levels(rho_face, eta, dt, mask)
+        op = self.op
+        fixed = tuple((1.0 - m) * uf for m, uf in zip(mask, u_fixed))
+        a_fix = op.apply_raw(lv[0], fixed)
+        b = tuple(m * (r - af) for m, r, af in zip(mask, rhs, a_fix))
+        zeros = tuple(jnp.zeros_like(m) for m in lv[-1].mask)
+        coarse = dense_factor(op.apply, lv[-1], zeros)
+        precond = lambda r: vcycle(self.ops, lv, coarse, r)
+        x0 = tuple(m * x for m, x in zip(mask, x0))
+        x, info = pcg(lambda v: op.apply(lv[0], v), b, x0, precond, self.tol, self.max_iter, atol=1e-300)
+        u = tuple(m * xi + f for m, xi, f in zip(mask, x, fixed))
+        return u, info
