@@ -1,0 +1,176 @@
+"""Quick-look PNG plots of a finished (or running) run directory, with matplotlib's Agg canvas
+(no pyplot, no global backend change).
+
+:func:`plot_run` writes into ``out_dir/plots/``:
+
+- ``<series>_NNNNNN.png`` for a few output times of every ``*.pvd`` series in ``out_dir``: one
+  panel per component (fraction as a colour map with the 0.5 contour) and one with the
+  velocity magnitude, quiver arrows and the 0.5 contours of all components. 2D grids show the
+  x-z (or r-z) plane, 3D grids the x-z plane through the middle of y.
+- ``probe_<name>.png`` for every ``out_dir/probes/*.csv``: time series (one panel per column);
+  line probes (second column ``s``) as profiles along the line at several times.
+"""
+from __future__ import annotations
+
+import io
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..probes.writer import read_probe_csv
+from .atomic import atomic_write_bytes
+from .vtk import read_pvd, read_vtr, read_vtr_meta
+
+__all__ = ["plot_run", "plot_snapshot", "plot_probe_csv"]
+
+
+def _unit_label(name: str, unit: str | None) -> str:
+    if unit is None:
+        from ..probes.core import _field_unit
+        unit = _field_unit(name.rsplit("_", 1)[0] if name.startswith("u") and "_" in name else name)
+    if unit in ("1", "-"):
+        unit = "-"
+    return f"{name} ({unit})" if unit else name
+
+
+def _save(fig, path: Path) -> Path:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    atomic_write_bytes(path, buf.getvalue())
+    return path
+
+
+def _pick(n: int, k: int) -> list[int]:
+    if n <= k:
+        return list(range(n))
+    return sorted({int(round(i)) for i in np.linspace(0, n - 1, k)})
+
+
+def plot_snapshot(vtr_path: str | os.PathLike, png_path: str | os.PathLike) -> Path:
+    """One PNG of the component fractions and the velocity of one ``.vtr`` file."""
+    from matplotlib.figure import Figure
+
+    meta = read_vtr_meta(vtr_path)
+    coords, fields = read_vtr(vtr_path)
+    ndim = len(coords)
+    hname = "r" if meta["axisymmetric"] else "x"
+    if ndim == 3:
+        j = (len(coords[1]) - 1) // 2
+        cut = lambda a: a[..., j, :]  # noqa: E731
+        xn, zn = coords[0], coords[2]
+    else:
+        cut = lambda a: a  # noqa: E731
+        xn, zn = coords[0], coords[1]
+    xc, zc = 0.5 * (xn[1:] + xn[:-1]), 0.5 * (zn[1:] + zn[:-1])
+    alphas = {k: cut(v) for k, v in fields.items() if k.startswith("alpha.") and v.ndim == ndim}
+    panels = [(k, v) for k, v in alphas.items()]
+    vel = None
+    if "u" in fields and fields["u"].shape[0] == ndim:
+        u = fields["u"]
+        uh, uz = cut(u[0]), cut(u[-1])
+        vel = (np.sqrt(np.sum(u * u, axis=0)), uh, uz)
+        panels.append(("|u|", cut(vel[0])))
+    if not panels:  # nothing standard: show the scalar fields there are
+        panels = [(k, cut(v)) for k, v in fields.items() if v.ndim == ndim][:4]
+
+    lx, lz = float(xn[-1] - xn[0]), float(zn[-1] - zn[0])
+    width = 8.0
+    ph = min(max(width * 0.8 * lz / max(lx, 1e-300), 1.2), 6.0) + 0.6
+    fig = Figure(figsize=(width, ph * max(len(panels), 1)), layout="constrained")
+    t = meta["time"]
+    tlabel = f"t = {t:.4g} s" if t is not None else ""
+    for i, (name, a) in enumerate(panels):
+        ax = fig.add_subplot(len(panels), 1, i + 1)
+        if name == "|u|":
+            m = ax.pcolormesh(xn, zn, a.T, cmap="magma", shading="flat")
+            fig.colorbar(m, ax=ax, label="|u| (m/s)")
+            _, uh, uz = vel
+            sx = max(1, len(xc) // 24)
+            sz = max(1, len(zc) // 12)
+            ax.quiver(xc[::sx], zc[::sz], uh[::sx, ::sz].T, uz[::sx, ::sz].T, color="white",
+                      angles="xy", pivot="mid")
+            for aa in alphas.values():
+                if min(aa.shape) >= 2 and aa.min() < 0.5 < aa.max():
+                    ax.contour(xc, zc, aa.T, levels=[0.5], colors="cyan", linewidths=0.8)
+        else:
+            is_alpha = name.startswith("alpha.")
+            m = ax.pcolormesh(xn, zn, a.T, cmap="Blues" if is_alpha else "viridis", shading="flat",
+                              vmin=0.0 if is_alpha else None, vmax=1.0 if is_alpha else None)
+            fig.colorbar(m, ax=ax, label=_unit_label(name, "1" if is_alpha else None))
+            if is_alpha and min(a.shape) >= 2 and a.min() < 0.5 < a.max():
+                ax.contour(xc, zc, a.T, levels=[0.5], colors="red", linewidths=1.0)
+        ax.set_title(f"{name}   {tlabel}")
+        ax.set_xlabel(f"{hname} (m)")
+        ax.set_ylabel("z (m)")
+        ax.set_aspect("equal")
+        ax.set_xlim(xn[0], xn[-1])
+        ax.set_ylim(zn[0], zn[-1])
+    return _save(fig, Path(png_path))
+
+
+def plot_probe_csv(csv_path: str | os.PathLike, png_path: str | os.PathLike,
+                   units: list[str] | None = None, n_profiles: int = 5) -> Path | None:
+    """PNG of one probe CSV (None if it has no rows)."""
+    from matplotlib.figure import Figure
+
+    header, rows = read_probe_csv(csv_path)
+    if not rows or len(header) < 2:
+        return None
+    data = np.array(rows, dtype=float)
+    cols = header[1:]
+    unit_of = dict(zip(cols, units)) if units and len(units) == len(cols) else {}
+    name = Path(csv_path).stem
+    is_line = cols[0] == "s"
+    vcols = cols[1:] if is_line else cols
+    fig = Figure(figsize=(7.0, 2.4 * len(vcols) + 0.6), layout="constrained")
+    if is_line:
+        times = np.unique(data[:, 0])
+        pick = [times[i] for i in _pick(len(times), n_profiles)]
+        for i, c in enumerate(vcols):
+            ax = fig.add_subplot(len(vcols), 1, i + 1)
+            for tt in pick:
+                sel = data[:, 0] == tt
+                ax.plot(data[sel, 1], data[sel, 2 + i], label=f"t = {tt:.4g} s")
+            ax.set_xlabel(_unit_label("s", "m"))
+            ax.set_ylabel(_unit_label(c, unit_of.get(c)))
+            ax.grid(True, alpha=0.3)
+            if i == 0:
+                ax.legend(fontsize="small")
+                ax.set_title(f"line probe {name}")
+    else:
+        for i, c in enumerate(vcols):
+            ax = fig.add_subplot(len(vcols), 1, i + 1)
+            ax.plot(data[:, 0], data[:, 1 + i], lw=1.0)
+            ax.set_xlabel("t (s)")
+            ax.set_ylabel(_unit_label(c, unit_of.get(c)))
+            ax.grid(True, alpha=0.3)
+            if i == 0:
+                ax.set_title(f"probe {name}")
+    return _save(fig, Path(png_path))
+
+
+def plot_run(out_dir: str | os.PathLike, max_snapshots: int = 4) -> list[Path]:
+    """Write the quick-look PNGs of a run directory into ``out_dir/plots/``; returns their paths."""
+    out = Path(out_dir)
+    plots = out / "plots"
+    written: list[Path] = []
+    for pvd in sorted(out.glob("*.pvd")):
+        entries = [(t, p) for t, p in read_pvd(pvd) if p.exists()]
+        for i in _pick(len(entries), max_snapshots):
+            _, vtr = entries[i]
+            written.append(plot_snapshot(vtr, plots / f"{vtr.stem}.png"))
+    pdir = out / "probes"
+    meta = {}
+    if (pdir / "probes.json").exists():
+        try:
+            meta = json.loads((pdir / "probes.json").read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            meta = {}
+    for csv in sorted(pdir.glob("*.csv")) if pdir.is_dir() else []:
+        p = plot_probe_csv(csv, plots / f"probe_{csv.stem}.png",
+                           units=meta.get(csv.stem, {}).get("units"))
+        if p is not None:
+            written.append(p)
+    return written

@@ -1,0 +1,95 @@
+"""The command line: bad cases exit 2 with one line on stderr, no traceback."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from slidewave import __version__
+from slidewave.cli import app
+
+CASES = Path(__file__).parent / "cases"
+runner = CliRunner()
+
+
+def test_version():
+    r = runner.invoke(app, ["--version"])
+    assert r.exit_code == 0
+    assert r.stdout.strip() == f"slidewave {__version__}"
+
+
+def test_check_valid_case():
+    r = runner.invoke(app, ["check", str(CASES / "dam_break.toml"), "--set", "domain.cells=[256,128]"])
+    assert r.exit_code == 0, r.stderr
+    assert "dam_break" in r.stdout and "256" in r.stdout
+
+
+@pytest.mark.parametrize("args, start", [
+    (["--set", "domain.cells=[128,62]"], "error: domain.cells: must be divisible by 4"),
+    (["-s", "domain.cell=[128,64]"], "error: domain.cell: unknown key 'cell'"),
+    (["--set", "time.end"], "error: --set: expected key=value"),
+])
+def test_check_bad_case_exits_2(args, start):
+    r = runner.invoke(app, ["check", str(CASES / "dam_break.toml"), *args])
+    assert r.exit_code == 2
+    assert r.stderr.startswith(start)
+    assert r.stderr.count("\n") == 1 and r.stdout == ""
+    assert "Traceback" not in r.stderr + r.stdout
+
+
+def test_check_unreadable_and_broken_files(tmp_path):
+    r = runner.invoke(app, ["check", str(tmp_path / "missing.toml")])
+    assert r.exit_code == 2 and r.stderr.count("\n") == 1 and "cannot read the case file" in r.stderr
+    bad = tmp_path / "bad.toml"
+    bad.write_text("name = \n")
+    r = runner.invoke(app, ["check", str(bad)])
+    assert r.exit_code == 2 and r.stderr.startswith(f"error: {bad}:1:") and "TOML syntax error" in r.stderr
+    assert "Traceback" not in r.stderr + r.stdout
+
+
+def test_plot_missing_folder_exits_2(tmp_path):
+    r = runner.invoke(app, ["plot", str(tmp_path / "nothing")])
+    assert r.exit_code == 2 and r.stderr.startswith("error: ") and r.stderr.count("\n") == 1
+
+
+class _FakeRunner:
+    """Stand-in for slidewave.runner with the agreed interface."""
+
+    class SimulationError(Exception):
+        pass
+
+    def __init__(self, fail: bool):
+        self.fail = fail
+        self.calls = []
+
+    def run_case(self, case, out_dir, restart, progress):
+        self.calls.append((case.name, out_dir, restart, progress))
+        if self.fail:
+            raise self.SimulationError("t = 0.0123 s, step 42: pressure solve diverged (CG residual 3e+02) in project")
+        return {"steps": 10, "wall_s": 1.5}
+
+    def describe_case(self, case):
+        return {"cells": list(case.grid().shape), "memory_mb": 12.5, "first_dt": 1e-4,
+                "components": list(case.component_names)}
+
+
+def test_run_passes_the_case_to_the_runner_and_maps_failures(monkeypatch, tmp_path):
+    import sys
+
+    ok = _FakeRunner(fail=False)
+    monkeypatch.setitem(sys.modules, "slidewave.runner", ok)
+    r = runner.invoke(app, ["run", str(CASES / "dam_break.toml"), "--out", str(tmp_path / "o"), "--restart", "-q",
+                            "--set", "time.end=0.1"])
+    assert r.exit_code == 0, r.stderr
+    assert ok.calls == [("dam_break", tmp_path / "o", True, False)]
+    assert f"outputs in {tmp_path / 'o'}" in r.stdout
+
+    r = runner.invoke(app, ["check", str(CASES / "dam_break.toml")])
+    assert r.exit_code == 0 and "memory_mb" in r.stdout
+
+    monkeypatch.setitem(sys.modules, "slidewave.runner", _FakeRunner(fail=True))
+    r = runner.invoke(app, ["run", str(CASES / "dam_break.toml"), "--out", str(tmp_path / "o"), "-q"])
+    assert r.exit_code == 1
+    assert r.stderr.startswith("error: t = 0.0123 s, step 42: pressure solve diverged")
+    assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
