@@ -1,0 +1,397 @@
+"""Embedded solid boundaries with cut cells (set-up time, NumPy).
+
+Solids are shapes (see :mod:`slidewave.grid.shapes`) that the fluid cannot enter.  On a MAC
+grid they enter the flow solver through
+
+* ``open_frac`` (grid.shape): the fluid (non-solid) fraction of each cell volume;
+* ``face_frac[d]`` (grid.face_shape(d)): the open fraction of each face area ("aperture");
+* the embedded wall inside each cut cell: its area (m^2; m^2 per radian in axisymmetric
+  mode, i.e. the integral of r dl) and its vector W = integral of n dA with n the unit normal
+  pointing into the fluid; W / |W| is the mean wall normal, |W| <= area with equality for a
+  flat wall piece.
+
+All are exact (up to round-off) for straight-edged 2D solids, 2D disks, axisymmetric
+spheres, 3D boxes, planes, cylinders and rings; 3D spheres are as exact as their cell
+fractions (quadrature, ~1e-13 per cell, see :mod:`slidewave.grid.regions`).  They satisfy
+the discrete divergence theorem cell by cell: for each axis d,
+
+    W_d = a_hi A_hi - a_lo A_lo        (A: face areas, a: apertures of the cell's two d-faces)
+
+except on the radial axis of axisymmetric grids, where W_r = a_hi A_hi - a_lo A_lo - P with P
+the planar (unweighted) fluid area of the cell, because div(e_r) = 1/r.
+
+A face lying on a solid's boundary is closed (aperture 0); the wall there belongs to the
+fluid-side cell.
+
+Several solids: the solid fractions of cells and faces are summed and capped at 1.  This is
+exact where no cell or face is cut by two solids; where solids overlap inside one cut cell
+the solid fraction is over-estimated (up to the volume of the overlap) and the walls are
+summed (a wall piece buried in another solid within such a cell is still counted).  Walls
+of cells enclosed by solid (no open volume, no open face) are dropped.  To be exact, draw
+touching solids as a single polygon.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterable, Mapping
+
+import numpy as np
+
+from .mac import Grid
+from .regions import (_arc_integrals, _coerce, _cyl_disk, _finish, _snap3d, _sphere_cut_cells,
+                      face_fraction, fill_fraction, polygon_of)
+from .shapes import Below, Box, Cylinder, Plane, Ring, Shape, Sphere
+
+__all__ = ["solid_fractions", "wall_area", "wall_normals", "embed", "EmbeddedGeometry"]
+
+
+def _shapes(grid: Grid, shapes) -> tuple[Shape, ...]:
+    if shapes is None:
+        return ()
+    if isinstance(shapes, Mapping) or not isinstance(shapes, Iterable):
+        shapes = [shapes]
+    return tuple(_coerce(grid, s) for s in shapes)
+
+
+def _solid_parts(grid: Grid, shapes) -> list:
+    """Per solid: (cell solid fraction, tuple of face solid fractions)."""
+    return [(fill_fraction(grid, s), tuple(face_fraction(grid, s, d) for d in range(grid.ndim)))
+            for s in shapes]
+
+
+def _combine(grid: Grid, parts) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+    solid = np.zeros(grid.shape)
+    fsolid = [np.zeros(grid.face_shape(d)) for d in range(grid.ndim)]
+    for c, f in parts:
+        solid += c
+        for d in range(grid.ndim):
+            fsolid[d] += f[d]
+    open_frac = _finish(1.0 - np.minimum(solid, 1.0))
+    face_frac = tuple(_finish(1.0 - np.minimum(f, 1.0)) for f in fsolid)
+    return open_frac, face_frac
+
+
+def solid_fractions(grid: Grid, shapes) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+    """Open (fluid) fractions of the cells and faces around the solids ``shapes``.
+
+    ``shapes``: a shape, a spec dict or a list of them.  Returns ``(open_frac, face_frac)``:
+    open_frac has grid.shape, face_frac[d] has grid.face_shape(d); all in [0, 1]
+    (r-weighted in axisymmetric mode).  Several solids: solid fractions summed and capped
+    at 1 (exact when no cell or face is cut by two solids).
+    """
+    shapes = _shapes(grid, shapes)
+    return _combine(grid, _solid_parts(grid, shapes))
+
+
+def wall_area(grid: Grid, shapes, fractions=None) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+    """Area (m^2; per radian in axisymmetric mode) and vector of the embedded wall in each cell.
+
+    Returns ``(area, vector)``: area has grid.shape; vector is a tuple over axes of arrays
+    grid.shape holding W_d = integral over the wall in the cell of n_d dA, n the unit normal
+    into the fluid.  Exact for straight-edged 2D solids, 3D boxes and planes, 2D disks,
+    axisymmetric spheres and 3D cylinders/rings; 3D spheres as exact as their cell
+    fractions (~1e-13 per cell, quadrature).  ``fractions`` = (open_frac, face_frac) from
+    :func:`solid_fractions` saves recomputing them (they are only used to drop walls of
+    cells enclosed by solid).
+    """
+    shapes = _shapes(grid, shapes)
+    return _walls(grid, shapes, None, fractions)
+
+
+def _walls(grid: Grid, shapes, parts, fractions):
+    area = np.zeros(grid.shape)
+    vec = [np.zeros(grid.shape) for _ in range(grid.ndim)]
+    for k, s in enumerate(shapes):
+        a, w = _shape_wall(grid, s, None if parts is None else parts[k])
+        area += a
+        for d in range(grid.ndim):
+            vec[d] += w[d]
+    if len(shapes) > 1:
+        if fractions is None:
+            fractions = _combine(grid, parts) if parts is not None else solid_fractions(grid, shapes)
+        enclosed = _enclosed(grid, *fractions)
+        area[enclosed] = 0.0
+        for v in vec:
+            v[enclosed] = 0.0
+    return area, tuple(vec)
+
+
+def _enclosed(grid: Grid, open_frac, face_frac) -> np.ndarray:
+    m = open_frac == 0.0
+    for d, f in enumerate(face_frac):
+        lo = [slice(None)] * grid.ndim
+        hi = [slice(None)] * grid.ndim
+        lo[d] = slice(0, -1)
+        hi[d] = slice(1, None)
+        m &= (f[tuple(lo)] == 0.0) & (f[tuple(hi)] == 0.0)
+    return m
+
+
+def wall_normals(grid: Grid, open_frac: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Unit normals into the fluid in cut cells (0 < open_frac < 1), from grad(open_frac).
+
+    Youngs-type estimate: centred differences smoothed with (1, 2, 1)/4 across the other
+    axes (one-sided at the grid edges); zero outside cut cells.  Prefer the exact
+    ``EmbeddedGeometry.wall_normal`` where the shapes are known.
+    """
+    a = np.asarray(open_frac, dtype=float)
+    nd = a.ndim
+    g = []
+    for d in range(nd):
+        gd = np.gradient(a, grid.dx[d], axis=d, edge_order=1) if a.shape[d] > 1 else np.zeros_like(a)
+        for e in range(nd):
+            if e != d and a.shape[e] > 2:
+                p = np.pad(gd, [(1, 1) if k == e else (0, 0) for k in range(nd)], mode="edge")
+                sl = [slice(None)] * nd
+                s0, s1, s2 = list(sl), list(sl), list(sl)
+                s0[e], s1[e], s2[e] = slice(0, -2), slice(1, -1), slice(2, None)
+                gd = 0.25 * (p[tuple(s0)] + 2.0 * p[tuple(s1)] + p[tuple(s2)])
+        g.append(gd)
+    mag = np.sqrt(sum(x * x for x in g))
+    cut = (a > 0.0) & (a < 1.0) & (mag > 0)
+    safe = np.where(cut, mag, 1.0)
+    return tuple(np.where(cut, x / safe, 0.0) for x in g)
+
+
+@dataclass(frozen=True)
+class EmbeddedGeometry:
+    """Everything the solvers need about embedded solids on one grid (see module docstring).
+
+    open_frac: grid.shape; face_frac[d]: grid.face_shape(d); wall_area: grid.shape (m^2,
+    per radian if axisymmetric); wall_vector[d] = integral of n_d dA (same units);
+    wall_normal[d]: unit mean normal into the fluid (0 where there is no wall).
+    """
+    open_frac: np.ndarray
+    face_frac: tuple[np.ndarray, ...]
+    wall_area: np.ndarray
+    wall_vector: tuple[np.ndarray, ...]
+    wall_normal: tuple[np.ndarray, ...]
+
+    @property
+    def cut(self) -> np.ndarray:
+        """Cells containing a piece of wall (open_frac may still be 1 if the wall lies on a face)."""
+        return self.wall_area > 0.0
+
+
+def embed(grid: Grid, shapes) -> EmbeddedGeometry:
+    """Open fractions, apertures and walls of the solids ``shapes`` (shape, dict or list)."""
+    shapes = _shapes(grid, shapes)
+    parts = _solid_parts(grid, shapes)
+    fr = _combine(grid, parts)
+    area, vec = _walls(grid, shapes, parts, fr)
+    mag = np.sqrt(sum(v * v for v in vec))
+    pos = mag > 1e-14 * max(float(np.max(area)) if area.size else 0.0, 1e-300)
+    safe = np.where(pos, mag, 1.0)
+    normal = tuple(np.where(pos, v / safe, 0.0) for v in vec)
+    return EmbeddedGeometry(fr[0], fr[1], area, vec, normal)
+
+
+# --------------------------------------------------------------------------------------
+# walls of single shapes
+# --------------------------------------------------------------------------------------
+def _shape_wall(grid: Grid, s: Shape, part=None):
+    """(area, vector) of one solid; ``part`` = its (cell, faces) solid fractions if known."""
+    if grid.ndim == 2:
+        if isinstance(s, Sphere):
+            return _circle_wall(grid, s)
+        return _poly_wall(grid, polygon_of(grid, s))
+    s = _snap3d(grid, s)
+    if isinstance(s, (Plane, Below)):
+        return _flat_wall_from_faces(grid, s, part)
+    if isinstance(s, Box):
+        return _box_wall3d(grid, s)
+    if isinstance(s, (Cylinder, Ring)):
+        return _cyl_wall3d(grid, s)
+    if isinstance(s, Sphere):
+        return _sphere_wall3d(grid, s, part)
+    raise ValueError(f"{type(s).__name__.lower()} is not supported on 3D grids")
+
+
+def _poly_wall(grid: Grid, P: np.ndarray):
+    """Exact wall of a polygon: each edge is cut at the grid lines, pieces go to their cells.
+
+    A piece lying on a grid line goes to the cell on its fluid side.
+    """
+    nx, ny = grid.shape
+    xn, yn = grid.nodes(0), grid.nodes(1)
+    area = np.zeros(grid.shape)
+    W = [np.zeros(grid.shape), np.zeros(grid.shape)]
+    if P.shape[0] == 0:
+        return area, tuple(W)
+    Q = np.roll(P, -1, axis=0)
+    I, J, WL, N0, N1 = [], [], [], [], []
+    for a, b in zip(P, Q):
+        d = b - a
+        L = math.hypot(d[0], d[1])
+        if L == 0.0:
+            continue
+        if (max(a[0], b[0]) < xn[0] or min(a[0], b[0]) > xn[-1]
+                or max(a[1], b[1]) < yn[0] or min(a[1], b[1]) > yn[-1]):
+            continue
+        nf = (d[1] / L, -d[0] / L)  # right normal: out of a counter-clockwise solid
+        ts = [np.array([0.0, 1.0])]
+        if d[0] != 0:
+            t = (xn - a[0]) / d[0]
+            ts.append(t[(t > 0) & (t < 1)])
+        if d[1] != 0:
+            t = (yn - a[1]) / d[1]
+            ts.append(t[(t > 0) & (t < 1)])
+        t = np.unique(np.concatenate(ts))
+        tm = 0.5 * (t[:-1] + t[1:])
+        dl = np.diff(t) * L
+        xm = a[0] + tm * d[0]
+        ym = a[1] + tm * d[1]
+        i = np.searchsorted(xn, xm, side="right") - 1
+        j = np.searchsorted(yn, ym, side="right") - 1
+        if d[0] == 0 and nf[0] < 0:  # vertical piece on a grid line: fluid on the left
+            on = (i >= 0) & (i <= nx) & (xn[np.clip(i, 0, nx)] == xm)
+            i = np.where(on, i - 1, i)
+        if d[1] == 0 and nf[1] < 0:
+            on = (j >= 0) & (j <= ny) & (yn[np.clip(j, 0, ny)] == ym)
+            j = np.where(on, j - 1, j)
+        ok = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+        w = dl * (xm if grid.axisymmetric else 1.0)
+        I.append(i[ok]); J.append(j[ok]); WL.append(w[ok])
+        N0.append(np.full(int(ok.sum()), nf[0])); N1.append(np.full(int(ok.sum()), nf[1]))
+    if I:
+        I, J, WL = np.concatenate(I), np.concatenate(J), np.concatenate(WL)
+        N0, N1 = np.concatenate(N0), np.concatenate(N1)
+        np.add.at(area, (I, J), WL)
+        np.add.at(W[0], (I, J), WL * N0)
+        np.add.at(W[1], (I, J), WL * N1)
+    return area, tuple(W)
+
+
+def _index_range(c, r, nodes):
+    n = nodes.size - 1
+    i0 = max(0, int(np.searchsorted(nodes, c - r, side="right")) - 1)
+    i1 = min(n, int(np.searchsorted(nodes, c + r, side="left")))
+    return i0, max(i0, i1)
+
+
+def _circle_wall(grid: Grid, s: Sphere):
+    """Wall of a 2D disk (planar) or of a ball centred on the axis (axisymmetric)."""
+    xn, yn = grid.nodes(0), grid.nodes(1)
+    area = np.zeros(grid.shape)
+    W = [np.zeros(grid.shape), np.zeros(grid.shape)]
+    (cx, cy), R = s.center, s.radius
+    i0, i1 = _index_range(cx, R, xn)
+    j0, j1 = _index_range(cy, R, yn)
+    if i1 <= i0 or j1 <= j0:
+        return area, tuple(W)
+    I0, Ic, Is, Icc, Isc = _arc_integrals(cx, cy, R, xn[i0:i1, None], xn[i0 + 1:i1 + 1, None],
+                                          yn[None, j0:j1], yn[None, j0 + 1:j1 + 1])
+    blk = (slice(i0, i1), slice(j0, j1))
+    if grid.axisymmetric:  # r = R cos(theta): integral of r dl = R^2 cos, n_r = cos, n_z = sin
+        area[blk] = R * R * Ic
+        W[0][blk] = R * R * Icc
+        W[1][blk] = R * R * Isc
+    else:
+        area[blk] = R * I0
+        W[0][blk] = R * Ic
+        W[1][blk] = R * Is
+    return area, tuple(W)
+
+
+def _flat_wall_from_faces(grid: Grid, s: Shape, part=None):
+    """Wall of a 3D half-space from its own apertures: W_d = -(s_hi - s_lo) A_d; area = |W|."""
+    W = []
+    for d in range(grid.ndim):
+        f = face_fraction(grid, s, d) if part is None else part[1][d]
+        lo = [slice(None)] * grid.ndim
+        hi = [slice(None)] * grid.ndim
+        lo[d], hi[d] = slice(0, -1), slice(1, None)
+        A = float(np.prod([h for e, h in enumerate(grid.dx) if e != d]))
+        W.append(-(f[tuple(hi)] - f[tuple(lo)]) * A)
+    area = np.sqrt(sum(w * w for w in W))
+    return area, tuple(W)
+
+
+def _fluid_side_index(nodes, c, sign):
+    """Cell index along an axis of a wall at coordinate c with normal sign*e_d (fluid side)."""
+    k = np.searchsorted(nodes, c, side="right" if sign > 0 else "left") - 1
+    return int(k)
+
+
+def _box_wall3d(grid: Grid, s: Box):
+    area = np.zeros(grid.shape)
+    W = [np.zeros(grid.shape) for _ in range(3)]
+    for d in range(3):
+        others = [e for e in range(3) if e != d]
+        ov = []
+        for e in others:
+            n = grid.nodes(e)
+            ov.append(np.maximum(0.0, np.minimum(s.hi[e], n[1:]) - np.maximum(s.lo[e], n[:-1])))
+        A2 = ov[0][:, None] * ov[1][None, :]
+        for c, sign in ((s.lo[d], -1.0), (s.hi[d], 1.0)):
+            if not math.isfinite(c):
+                continue
+            k = _fluid_side_index(grid.nodes(d), c, sign)
+            if not 0 <= k < grid.shape[d]:
+                continue
+            idx = [slice(None)] * 3
+            idx[d] = k
+            area[tuple(idx)] += A2
+            W[d][tuple(idx)] += sign * A2
+    return area, tuple(W)
+
+
+def _cyl_wall3d(grid: Grid, s):
+    xn, yn, zn = (grid.nodes(e) for e in range(3))
+    area = np.zeros(grid.shape)
+    W = [np.zeros(grid.shape) for _ in range(3)]
+    cx, cy = s.center
+    zlen = np.maximum(0.0, np.minimum(s.z[1], zn[1:]) - np.maximum(s.z[0], zn[:-1]))
+    sides = [(s.r_outer, 1.0), (s.r_inner, -1.0)] if isinstance(s, Ring) else [(s.radius, 1.0)]
+    for R, sign in sides:
+        if R <= 0:
+            continue
+        i0, i1 = _index_range(cx, R, xn)
+        j0, j1 = _index_range(cy, R, yn)
+        if i1 <= i0 or j1 <= j0:
+            continue
+        I0, Ic, Is, _, _ = _arc_integrals(cx, cy, R, xn[i0:i1, None], xn[i0 + 1:i1 + 1, None],
+                                          yn[None, j0:j1], yn[None, j0 + 1:j1 + 1])
+        blk = (slice(i0, i1), slice(j0, j1))
+        area[blk] += R * I0[:, :, None] * zlen
+        W[0][blk] += sign * R * Ic[:, :, None] * zlen
+        W[1][blk] += sign * R * Is[:, :, None] * zlen
+    D = _cyl_disk(s, xn[:-1, None], xn[1:, None], yn[None, :-1], yn[None, 1:])
+    for c, sign in ((s.z[0], -1.0), (s.z[1], 1.0)):
+        if not math.isfinite(c):
+            continue
+        k = _fluid_side_index(zn, c, sign)
+        if 0 <= k < grid.shape[2]:
+            area[:, :, k] += D
+            W[2][:, :, k] += sign * D
+    return area, tuple(W)
+
+
+def _sphere_wall3d(grid: Grid, s: Sphere, part=None):
+    """Sphere surface in each cut cell, from the exact apertures and volume fractions.
+
+    W_d = a_hi A_hi - a_lo A_lo (divergence theorem for e_d), and with F = x - c, whose
+    divergence is 3 and whose flux through the sphere is R per unit area,
+    R * area = sum_d [(X_hi - c_d) a_hi - (X_lo - c_d) a_lo] A_d - 3 * open volume.
+    """
+    if part is None:
+        part = (fill_fraction(grid, s), tuple(face_fraction(grid, s, d) for d in range(3)))
+    open_v = (1.0 - part[0]) * float(np.prod(grid.dx))
+    M = -3.0 * open_v
+    W = []
+    for d in range(3):
+        a = 1.0 - part[1][d]
+        A = float(np.prod([h for e, h in enumerate(grid.dx) if e != d]))
+        lo = [slice(None)] * 3
+        hi = [slice(None)] * 3
+        lo[d], hi[d] = slice(0, -1), slice(1, None)
+        X = grid.nodes(d) - s.center[d]
+        sh = [1, 1, 1]
+        sh[d] = X.size - 1
+        W.append((a[tuple(hi)] - a[tuple(lo)]) * A)
+        M = M + (X[1:].reshape(sh) * a[tuple(hi)] - X[:-1].reshape(sh) * a[tuple(lo)]) * A
+    _, cut = _sphere_cut_cells(grid, s)
+    area = np.where(cut, np.maximum(M, 0.0) / s.radius, 0.0)
+    W = [np.where(cut, w, 0.0) for w in W]
+    return area, tuple(W)
