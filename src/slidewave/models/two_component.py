@@ -1,0 +1,307 @@
+"""M1, the two-component model: one shared velocity, sharp VOF components (thesis II.2.2, III.2.1).
+
+rho = sum_i alpha_i rho_i (I.36), eta = sum_i alpha_i eta_i (I.37). One time step (``step``)
+reads top to bottom:
+
+    dt           convective CFL (and optionally the thesis' viscous CFL, III.47)
+    advect_vof   geometric PLIC transport of every component (mass conserving, bounded)
+    momentum     conservative, with the same mass fluxes (stable at density ratio 1000+)
+    viscous      backward Euler, full div(2 eta D), components coupled, GMG-PCG
+    project      variable-density incremental pressure projection, GMG-PCG
+
+Everything here is a pure function of arrays; ``Model`` holds the static set-up.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..grid.mac import Grid
+from ..numerics import stencil as st
+from ..numerics.boundary import Sides, pressure_dirichlet
+from ..numerics.momentum import advect_momentum, face_density
+from ..numerics.pressure import PressureSolver, divergence, face_conductance, gradient_update
+from ..numerics.viscous import ViscousSolver, _volume
+from ..numerics.vof import advect_vof
+
+
+class State(NamedTuple):
+    t: jnp.ndarray  # s
+    step: jnp.ndarray  # int
+    dt: jnp.ndarray  # s, last step's dt
+    u: tuple  # face velocities per axis (m/s)
+    p: jnp.ndarray  # pressure at cells (Pa)
+    alpha: jnp.ndarray  # (m, *shape): fractions of the non-background components
+
+
+class Geometry(NamedTuple):
+    """Embedded-solid fractions (cut cells); all ones without solids."""
+    open_frac: jnp.ndarray
+    face_frac: tuple
+
+
+class StepInfo(NamedTuple):
+    dt: jnp.ndarray
+    cfl: jnp.ndarray
+    visc_cfl: jnp.ndarray
+    p_iter: jnp.ndarray
+    p_res: jnp.ndarray
+    p_ok: jnp.ndarray
+    v_iter: jnp.ndarray
+    v_res: jnp.ndarray
+    v_ok: jnp.ndarray
+    umax: jnp.ndarray
+    finite: jnp.ndarray
+
+
+@dataclass(frozen=True)
+class Inlet:
+    """Velocity inlet on one side: normal speed into the domain during [t_start, t_end)."""
+    axis: int
+    side: int  # 0 lo, 1 hi
+    component: int  # index into the advected components (0-based, background excluded); -1 = background
+    speed: float
+    t_start: float
+    t_end: float
+    range: tuple[float, float] | None = None  # along the side's first tangential axis
+    tangent: int = 0
+
+
+@dataclass(frozen=True)
+class Physics:
+    rho: tuple[float, ...]  # per component, background first (kg/m^3)
+    mu: tuple[float, ...]  # per component dynamic viscosity (Pa s) for Newtonian materials
+    gravity: tuple[float, ...]
+    viscosity_models: tuple = ()  # per component: None (Newtonian) or a rheology model
+    effective_pressure: str = "total"
+
+
+@dataclass(frozen=True)
+class Numerics:
+    cfl: float = 0.5
+    dt_max: float = 1e-2
+    dt_init: float = 1e-4
+    dt_growth: float = 1.2
+    viscous_cfl: float | None = None
+    tol: float = 1e-9
+    viscous_tol: float = 1e-9
+    max_iter: int = 300
+    limiter: str = "van_leer"
+
+
+def _bshape(grid: Grid, d: int) -> list[int]:
+    s = [1] * grid.ndim
+    s[d] = -1
+    return s
+
+
+class Model:
+    """Static set-up of a two-component run; ``step`` is a pure jittable function."""
+
+    def __init__(self, grid: Grid, sides: Sides, physics: Physics, numerics: Numerics,
+                 inlets: tuple[Inlet, ...] = ()):
+        self.grid, self.sides, self.phys, self.num = grid, sides, physics, numerics
+        self.inlets = inlets
+        self.ncomp = len(physics.rho)
+        self.psolve = PressureSolver(grid, sides, numerics.tol, numerics.max_iter)
+        self.vsolve = ViscousSolver(grid, sides, numerics.viscous_tol, numerics.max_iter)
+        self.face_vol = tuple(jnp.asarray(_volume(grid, (d,))) for d in range(grid.ndim))
+        self.area = tuple(jnp.asarray(grid.face_area(d)) for d in range(grid.ndim))
+        self._inlet_masks = tuple(self._inlet_mask(i) for i in inlets)
+
+    # --- static masks ------------------------------------------------------------------
+    def boundary_face_mask(self, d: int) -> np.ndarray:
+        """1 on interior faces normal to d, 0 on the two boundary layers."""
+        m = np.ones(self.grid.face_shape(d))
+        m[st.sl(self.grid.ndim, d, 0)] = 0.0
+        m[st.sl(self.grid.ndim, d, -1)] = 0.0
+        return m
+
+    def _inlet_mask(self, inlet: Inlet) -> np.ndarray:
+        """Mask over the boundary face layer (face_shape with the normal axis removed)."""
+        g = self.grid
+        shp = [n for k, n in enumerate(g.shape) if k != inlet.axis]
+        m = np.ones(shp)
+        if inlet.range is not None:
+            tang = [k for k in range(g.ndim) if k != inlet.axis]
+            a = tang.index(inlet.tangent)
+            x = g.centers(inlet.tangent)
+            sel = (x >= inlet.range[0]) & (x <= inlet.range[1])
+            m = m * sel.reshape([-1 if k == a else 1 for k in range(len(shp))])
+        return m
+
+    def unknown_mask(self, geom: Geometry) -> tuple:
+        """Faces whose velocity the viscous solve determines."""
+        return tuple(jnp.asarray(self.boundary_face_mask(d)) * (geom.face_frac[d] > 0)
+                     for d in range(self.grid.ndim))
+
+    # --- material fields -------------------------------------------------------------
+    def full_fractions(self, alpha):
+        bg = 1.0 - jnp.sum(alpha, axis=0)
+        return jnp.concatenate([bg[None], alpha], axis=0)
+
+    def density(self, alpha):
+        rho = jnp.asarray(self.phys.rho)
+        return rho[0] + jnp.tensordot(rho[1:] - rho[0], alpha, axes=1)
+
+    def viscosity(self, alpha, u=None, p=None):
+        """Mixture dynamic viscosity (Pa s), I.37."""
+        a = jnp.clip(self.full_fractions(alpha), 0.0, 1.0)
+        mu = jnp.asarray(self.phys.mu)
+        return jnp.tensordot(mu, a, axes=1)
+
+    # --- boundary values -------------------------------------------------------------
+    def apply_inlets(self, u: tuple, t):
+        u = list(u)
+        for inlet, m in zip(self.inlets, self._inlet_masks):
+            d = inlet.axis
+            on = (t >= inlet.t_start) & (t < inlet.t_end)
+            sign = 1.0 if inlet.side == 0 else -1.0
+            idx = 0 if inlet.side == 0 else -1
+            layer = u[d][st.sl(self.grid.ndim, d, idx)]
+            val = jnp.where(on, sign * inlet.speed * jnp.asarray(m), layer)
+            u[d] = u[d].at[st.sl(self.grid.ndim, d, idx)].set(jnp.where(jnp.asarray(m) > 0, val, layer))
+        return tuple(u)
+
+    def inflow_fractions(self, t):
+        """Per axis (lo, hi): fraction of each advected component entering through the side."""
+        g, m = self.grid, self.ncomp - 1
+        out = []
+        for d in range(g.ndim):
+            shp = [n for k, n in enumerate(g.shape) if k != d]
+            pair = [jnp.zeros([m] + shp), jnp.zeros([m] + shp)]
+            for inlet, mask in zip(self.inlets, self._inlet_masks):
+                if inlet.axis == d and inlet.component >= 0:
+                    on = (t >= inlet.t_start) & (t < inlet.t_end)
+                    pair[inlet.side] = pair[inlet.side].at[inlet.component].set(
+                        jnp.where(on, jnp.asarray(mask), pair[inlet.side][inlet.component]))
+            out.append(tuple(pair))
+        return tuple(out)
+
+    # --- time step size --------------------------------------------------------------
+    def cfl_numbers(self, u, rho, eta, dt):
+        g = self.grid
+        conv = sum(jnp.max(jnp.abs(u[d])) / g.dx[d] for d in range(g.ndim)) * dt
+        nu = eta / rho
+        visc = jnp.max(nu) * sum(2.0 / h ** 2 for h in g.dx) * dt  # III.47 on a uniform grid
+        return conv, visc
+
+    def choose_dt(self, s: State, t_stop):
+        """(dt, dt_target): dt_target from the CFL limits and growth, dt clipped to land on t_stop.
+
+        The growth limit works from the previous *target*, so landing on an output time does
+        not shrink the following steps; the same clipping in a restarted run keeps restarts
+        bitwise identical to straight runs.
+        """
+        g, num = self.grid, self.num
+        rate = sum(jnp.max(jnp.abs(s.u[d])) / g.dx[d] for d in range(g.ndim))
+        dt = jnp.where(rate > 0, num.cfl / jnp.where(rate > 0, rate, 1.0), num.dt_max)
+        dt = jnp.minimum(dt, num.dt_max)
+        dt = jnp.where(s.step == 0, jnp.minimum(dt, num.dt_init), jnp.minimum(dt, num.dt_growth * s.dt))
+        if num.viscous_cfl is not None:
+            rho = self.density(s.alpha)
+            nu = self.viscosity(s.alpha) / rho
+            dt_v = num.viscous_cfl / (jnp.max(nu) * sum(2.0 / h ** 2 for h in g.dx))
+            dt = jnp.minimum(dt, dt_v)
+        remaining = t_stop - s.t
+        # land exactly on t_stop; avoid a sliver step by splitting the last two evenly
+        dt_step = jnp.where(remaining < 2.0 * dt, jnp.where(remaining <= dt, remaining, 0.5 * remaining), dt)
+        return dt_step, dt
+
+    # --- the time step ---------------------------------------------------------------
+    def step(self, s: State, geom: Geometry, t_stop):
+        """Advance one step, landing on ``t_stop`` (next output or end time) if it is near."""
+        g, phys = self.grid, self.phys
+        nd = g.ndim
+        dt, dt_target = self.choose_dt(s, t_stop)
+        t_new = jnp.where(jnp.abs(s.t + dt - t_stop) <= 1e-12 * jnp.maximum(1.0, t_stop), t_stop, s.t + dt)
+        u = self.apply_inlets(s.u, s.t)
+
+        # 1. geometric VOF transport
+        alpha, flux = advect_vof(s.alpha, u, dt, g, s.step, inflow=self.inflow_fractions(s.t),
+                                 open_frac=geom.open_frac, face_frac=geom.face_frac)
+        rho_c = jnp.asarray(phys.rho)
+        mass_flux = tuple(
+            geom.face_frac[d] * self.area[d]
+            * (rho_c[0] * u[d] * dt + jnp.tensordot(rho_c[1:] - rho_c[0], flux[d], axes=1))
+            for d in range(nd))
+
+        # 2. momentum with the same mass fluxes
+        rho_old = self.density(s.alpha)
+        mask = self.unknown_mask(geom)
+        u_star, rho_face = advect_momentum(g, self.sides, u, face_density(rho_old), mass_flux, mask,
+                                           self.num.limiter, rho_floor=min(phys.rho))
+
+        # 3. implicit viscous stress with gravity and the old pressure gradient
+        rho_new = self.density(alpha)
+        eta = self.viscosity(alpha, u, s.p)
+        gradp = self.pressure_gradient(s.p)
+        rhs = tuple(rho_face[d] * self.face_vol[d] * u_star[d] / dt
+                    + self.face_vol[d] * (rho_face[d] * phys.gravity[d] - gradp[d]) for d in range(nd))
+        u_fixed = self.fixed_values(u, gradp, face_density(rho_new), dt)
+        u_visc, vinfo = self.vsolve.solve(rho_face, eta, dt, mask, rhs, u_fixed, u_star)
+
+        # 4. projection onto divergence-free fields
+        rho_proj = tuple(jnp.where(mask[d] > 0, rho_face[d], face_density(rho_new)[d]) for d in range(nd))
+        T = face_conductance(g, self.sides, rho_proj, geom.face_frac, dt)
+        solid = geom.open_frac <= 0.0
+        b = -divergence(g, u_visc, geom.face_frac)
+        phi, pinfo = self.psolve.solve(T, solid, b)
+        u_new = gradient_update(g, self.sides, u_visc, phi, rho_proj, geom.face_frac, dt)
+        p_new = s.p + phi
+
+        conv, visc = self.cfl_numbers(u, rho_new, eta, dt)
+        umax = jnp.max(jnp.asarray([jnp.max(jnp.abs(x)) for x in u_new]))
+        finite = jnp.isfinite(umax) & jnp.all(jnp.isfinite(p_new)) & jnp.all(jnp.isfinite(alpha))
+        info = StepInfo(dt, conv, visc, pinfo.iterations, pinfo.residual, pinfo.converged,
+                        vinfo.iterations, vinfo.residual, vinfo.converged, umax, finite)
+        return State(t_new, s.step + 1, dt_target, u_new, p_new, alpha), info
+
+    def pressure_gradient(self, p):
+        """grad p on faces (Pa/m); p = 0 beyond open sides, 0 on walls."""
+        g = self.grid
+        out = []
+        for d in range(g.ndim):
+            h = g.dx[d]
+            inv = np.full(g.shape[d] + 1, 1.0 / h)
+            lo, hi = self.sides[d]
+            inv[0] = 2.0 / h if pressure_dirichlet(lo) else 0.0
+            inv[-1] = 2.0 / h if pressure_dirichlet(hi) else 0.0
+            out.append(st.diff(st.pad0(p, d), d) * jnp.asarray(inv.reshape(_bshape(g, d))))
+        return tuple(out)
+
+    def fixed_values(self, u, gradp, rho_face, dt):
+        """Velocity on the faces the viscous solve does not touch.
+
+        Walls and solids: as given (0 or the inlet speed). Open sides: the normal velocity is
+        advanced explicitly by gravity and the pressure gradient; the projection then corrects it.
+        """
+        g = self.grid
+        out = []
+        for d in range(g.ndim):
+            ud = u[d]
+            for side, idx in ((0, 0), (1, -1)):
+                if pressure_dirichlet(self.sides[d][side]):
+                    sl = st.sl(g.ndim, d, idx)
+                    ud = ud.at[sl].add(dt * (self.phys.gravity[d] - gradp[d][sl] / rho_face[d][sl]))
+            out.append(ud)
+        return tuple(out)
+
+    # --- set-up helpers ----------------------------------------------------------------
+    def initial_state(self, alpha, u=None, p=None) -> State:
+        g = self.grid
+        if u is None:
+            u = tuple(jnp.zeros(g.face_shape(d)) for d in range(g.ndim))
+        if p is None:
+            p = jnp.zeros(g.shape)
+        return State(jnp.asarray(0.0), jnp.asarray(0), jnp.asarray(self.num.dt_init), tuple(u), p, jnp.asarray(alpha))
+
+    def volumes(self, alpha, geom: Geometry):
+        """Volume of each component including the background (m^3; m^2 per m in 2D planar)."""
+        V = jnp.asarray(self.grid.cell_volume) * geom.open_frac * self.grid.full_volume_factor
+        a = self.full_fractions(alpha)
+        return jnp.sum(a * V[None], axis=tuple(range(1, a.ndim)))

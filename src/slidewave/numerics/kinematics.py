@@ -1,0 +1,41 @@
+"""Cell-centred velocity and velocity gradient from MAC face velocities.
+
+The gradient is what the rheology closures take (``L[..., i, j] = du_i/dx_j``, 3x3, planar 2D
+with a zero third row/column, axisymmetric with the hoop rate u_r / r at [2, 2]).
+"""
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from ..grid.mac import Grid
+from . import stencil as st
+from .boundary import Sides, tangential_sign
+
+
+def cell_velocity(grid: Grid, u: tuple):
+    """(ndim, *shape) average of the two faces of each cell (m/s)."""
+    return jnp.stack([st.avg(u[d], d) for d in range(grid.ndim)])
+
+
+def velocity_gradient(grid: Grid, sides: Sides, u: tuple):
+    """(*shape, 3, 3) velocity gradient at cell centres (1/s)."""
+    nd = grid.ndim
+    L = [[jnp.zeros(grid.shape) for _ in range(3)] for _ in range(3)]
+    for d in range(nd):
+        L[d][d] = st.diff(u[d], d) / grid.dx[d]
+        for e in range(nd):
+            if e == d:
+                continue
+            s = (tangential_sign(sides[e][0]), tangential_sign(sides[e][1]))
+            g = st.diff(st.ghost_pad(u[d], e, *s), e) / grid.dx[e]  # on (d, e) edges
+            L[d][e] = st.avg(st.avg(g, d), e)
+    if grid.axisymmetric:
+        r = jnp.asarray(grid.centers(0)).reshape(-1, 1)
+        L[2][2] = st.avg(u[0], 0) / r
+    return jnp.stack([jnp.stack(row, axis=-1) for row in L], axis=-2)
+
+
+def strain_rate_norm(L):
+    """||D|| = sqrt(tr(D^2)/2) (thesis I.8), 1/s."""
+    D = 0.5 * (L + jnp.swapaxes(L, -1, -2))
+    return jnp.sqrt(0.5 * jnp.sum(D * D, axis=(-1, -2)))

@@ -1,0 +1,87 @@
+"""Conservative momentum advection on the MAC grid, consistent with the VOF mass fluxes.
+
+Each velocity component has its own staggered control volume. The mass that crosses its
+faces is interpolated from the mass fluxes of the VOF step (sum_k rho_k F_k), and the
+staggered density is advanced with exactly the same fluxes as the momentum:
+
+    (rho V)_* = (rho V)_n - sum_e diff_e(F_e),
+    (rho u V)_* = (rho u V)_n - sum_e diff_e(F_e q_e),      u_* = (rho u V)_* / (rho V)_*,
+
+with q_e the van Leer-limited upwind velocity at the control-volume face. Because density and
+momentum move together, a uniform velocity stays uniform across a 1:1000 (or larger) density
+jump: the heavy fluid's momentum is never handed to a light-fluid cell with the light density
+(the classic cause of blow-up at air/water interfaces; Rudman 1998, Vaudor et al. 2017).
+"""
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from ..grid.mac import Grid
+from . import stencil as st
+from .boundary import Sides, tangential_sign
+from .viscous import _volume
+
+
+def _vanleer(a, b):
+    return jnp.where(a * b > 0, 2.0 * a * b / jnp.where(a + b == 0, 1.0, a + b), 0.0)
+
+
+def _face_value(q, axis: int, flux, limiter: str):
+    """Upwind-biased value at the n-1 interfaces between n values of q along ``axis``."""
+    n = q.ndim
+    qe = jnp.concatenate([q[st.sl(n, axis, slice(0, 1))], q, q[st.sl(n, axis, slice(-1, None))]], axis=axis)
+    qll = qe[st.sl(n, axis, slice(0, -3))]
+    ql = qe[st.sl(n, axis, slice(1, -2))]
+    qr = qe[st.sl(n, axis, slice(2, -1))]
+    qrr = qe[st.sl(n, axis, slice(3, None))]
+    if limiter == "central":
+        return 0.5 * (ql + qr)
+    if limiter == "upwind":
+        return jnp.where(flux > 0, ql, qr)
+    up = ql + 0.5 * _vanleer(ql - qll, qr - ql)
+    dn = qr - 0.5 * _vanleer(qrr - qr, qr - ql)
+    return jnp.where(flux > 0, up, dn)
+
+
+def face_density(rho):
+    """Arithmetic mean of the two cells beside each face (the adjacent cell on the boundary)."""
+    out = []
+    for d in range(rho.ndim):
+        n = rho.ndim
+        a = st.avg(rho, d)
+        out.append(jnp.concatenate([rho[st.sl(n, d, slice(0, 1))], a, rho[st.sl(n, d, slice(-1, None))]], axis=d))
+    return tuple(out)
+
+
+def advect_momentum(grid: Grid, sides: Sides, u: tuple, rho_face: tuple, mass_flux: tuple,
+                    mask: tuple, limiter: str = "van_leer", rho_floor: float = 0.0):
+    """One explicit step of momentum transport.
+
+    u, rho_face, mask: per axis on faces; mass_flux: per axis, mass crossing each face during
+    the step (kg, per radian if axisymmetric). Returns (u_star, rho_star) on faces; fixed faces
+    (mask 0) keep their velocity and density.
+    """
+    nd = grid.ndim
+    signs = tuple((tangential_sign(a), tangential_sign(b)) for a, b in sides)
+    u_out, rho_out = [], []
+    for d in range(nd):
+        V = jnp.asarray(_volume(grid, (d,)))
+        mom = rho_face[d] * u[d] * V
+        mass = rho_face[d] * V
+        for e in range(nd):
+            if e == d:
+                F = st.avg(mass_flux[d], d)  # at cell centres
+                q = _face_value(u[d], d, F, limiter)
+                mom = mom - st.diff(st.pad0(F * q, d), d)
+                mass = mass - st.diff(st.pad0(F, d), d)
+            else:
+                F = st.avg(st.pad0(mass_flux[e], d), d)  # on (d, e) edges
+                line = st.ghost_pad(u[d], e, *signs[e])
+                q = _face_value(line, e, F, limiter)
+                mom = mom - st.diff(F * q, e)
+                mass = mass - st.diff(F, e)
+        mass = jnp.maximum(mass, rho_floor * V)
+        ok = mask[d] > 0
+        u_out.append(jnp.where(ok, mom / jnp.where(ok, mass, 1.0), u[d]))
+        rho_out.append(jnp.where(ok, mass / V, rho_face[d]))
+    return tuple(u_out), tuple(rho_out)

@@ -1,0 +1,416 @@
+"""Runs a validated case: set-up, the time loop, outputs, checkpoints and failure handling.
+
+The numerics receive plain arrays and frozen parameter objects built here once; the loop calls
+one compiled time step and writes probes, VTK fields, checkpoints and ``summary.json``.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import __version__
+from .grid.mac import Grid
+from .models.two_component import Geometry, Inlet, Model, Numerics, Physics, State
+from .numerics.kinematics import cell_velocity, strain_rate_norm, velocity_gradient
+
+
+class SimulationError(Exception):
+    """A run that had to stop; the message is one line naming time, step, cause and where."""
+
+
+# --------------------------------------------------------------------------------------
+# set-up
+# --------------------------------------------------------------------------------------
+SIDE_NAMES = ("x", "y", "z")
+
+
+def _sides(case) -> tuple:
+    nd = case.ndim
+    out = []
+    for d in range(nd):
+        pair = []
+        for end in ("lo", "hi"):
+            b = case.boundary(f"{SIDE_NAMES[d]}_{end}")
+            pair.append(b.type if b is not None else "no_slip")
+        out.append(tuple(pair))
+    return tuple(out)
+
+
+def _inlets(case, components) -> tuple[Inlet, ...]:
+    out = []
+    for d in range(case.ndim):
+        for k, end in enumerate(("lo", "hi")):
+            b = case.boundary(f"{SIDE_NAMES[d]}_{end}")
+            if b is None or b.type != "inlet":
+                continue
+            tang = [a for a in range(case.ndim) if a != d]
+            out.append(Inlet(axis=d, side=k, component=components.index(b.component) - 1,
+                             speed=float(b.velocity), t_start=float(b.t_start),
+                             t_end=float(b.t_end) if b.t_end is not None else math.inf,
+                             range=tuple(b.range) if b.range is not None else None, tangent=tang[0]))
+    return tuple(out)
+
+
+def _materials(case, components):
+    from .rheology.registry import make_viscosity
+
+    rho, mu, models = [], [], []
+    for name in components:
+        m = case.materials[name]
+        rho.append(float(m.density))
+        spec = dict(m.viscosity)
+        model = make_viscosity(spec)
+        if not model.is_newtonian:
+            raise SimulationError(
+                f"materials.{name}.viscosity: model {spec.get('model')!r} is not yet coupled to the solver "
+                "(granular rheologies in the solver are issue 4); use model = \"newtonian\"")
+        if "mu" in spec:
+            mu.append(float(spec["mu"]))
+        else:
+            mu.append(float(spec["nu"]) * float(m.density))
+        models.append(None)
+    return tuple(rho), tuple(mu), tuple(models)
+
+
+def _shape_dict(s) -> dict:
+    return s.model_dump(mode="json", exclude_none=True, exclude={"component", "velocity"})
+
+
+def build_geometry(case, grid: Grid) -> Geometry:
+    if not case.solids:
+        return Geometry(jnp.ones(grid.shape), tuple(jnp.ones(grid.face_shape(d)) for d in range(grid.ndim)))
+    from .grid.embedded import solid_fractions
+    from .grid.shapes import shape_from_spec
+
+    shapes = [shape_from_spec(_shape_dict(s), grid.ndim, grid.axisymmetric) for s in case.solids]
+    open_frac, face_frac = solid_fractions(grid, shapes)
+    return Geometry(jnp.asarray(open_frac), tuple(jnp.asarray(f) for f in face_frac))
+
+
+def initial_fields(case, grid: Grid, components):
+    """Component fractions (all components, background first) and face velocities."""
+    from .grid.regions import fill_fraction
+    from .grid.shapes import shape_from_spec
+
+    nc = len(components)
+    frac = np.zeros((nc,) + grid.shape)
+    frac[0] = 1.0
+    vel = np.zeros((grid.ndim,) + grid.shape)
+    for reg in case.initial.regions:
+        f = fill_fraction(grid, shape_from_spec(_shape_dict(reg), grid.ndim, grid.axisymmetric))
+        k = components.index(reg.component)
+        frac = frac * (1.0 - f)[None]
+        frac[k] += f
+        if reg.velocity is not None:
+            for d in range(grid.ndim):
+                vel[d] = np.where(f > 0.5, reg.velocity[d], vel[d])
+    u = []
+    for d in range(grid.ndim):
+        v = vel[d]
+        pad = np.concatenate([v.take([0], d), v, v.take([-1], d)], axis=d)
+        n = pad.shape[d]
+        fa = 0.5 * (pad.take(range(0, n - 1), d) + pad.take(range(1, n), d))
+        u.append(fa)
+    return frac, u
+
+
+def build(case):
+    """Model, geometry and initial state for a case."""
+    grid = case.grid()
+    components = list(case.component_names)
+    rho, mu, models = _materials(case, components)
+    phys = Physics(rho=rho, mu=mu, gravity=tuple(float(g) for g in case.gravity), viscosity_models=models,
+                   effective_pressure=case.physics.effective_pressure)
+    t = case.time
+    num = Numerics(cfl=t.cfl, dt_max=t.dt_max, dt_init=t.dt_init, viscous_cfl=t.viscous_cfl,
+                   tol=case.solver.tol, viscous_tol=case.solver.viscous_tol, max_iter=case.solver.max_iter)
+    model = Model(grid, _sides(case), phys, num, _inlets(case, components))
+    geom = build_geometry(case, grid)
+    frac, u = initial_fields(case, grid, components)
+    frac = frac * np.asarray(geom.open_frac)[None]
+    frac[0] = 0.0
+    alpha = frac[1:] / np.where(np.asarray(geom.open_frac) > 0, np.asarray(geom.open_frac), 1.0)[None]
+    u = [np.asarray(x) * np.asarray(geom.face_frac[d] > 0) for d, x in enumerate(u)]
+    state = model.initial_state(jnp.asarray(alpha), tuple(jnp.asarray(x) for x in u))
+    return model, geom, state, components
+
+
+def describe_case(case) -> dict[str, Any]:
+    grid = case.grid()
+    ncomp = len(case.component_names)
+    faces = sum(int(np.prod(grid.face_shape(d))) for d in range(grid.ndim))
+    # state + solver work arrays (roughly 40 cell-sized float64 arrays per component/field)
+    mem = (grid.ncells * (ncomp + 40) + faces * 30) * 8 / 2 ** 20
+    return {
+        "mode": case.domain.mode + (" 3D" if grid.ndim == 3 else " 2D"),
+        "cells": list(grid.shape),
+        "total_cells": grid.ncells,
+        "dx_m": list(grid.dx),
+        "components": list(case.component_names),
+        "memory_mb_estimate": round(mem, 1),
+        "first_dt_s": float(min(case.time.dt_init, case.time.dt_max)),
+        "end_time_s": case.time.end,
+    }
+
+
+# --------------------------------------------------------------------------------------
+# fields for output
+# --------------------------------------------------------------------------------------
+def make_field_fn(model: Model, components):
+    g = model.grid
+
+    @jax.jit
+    def fields(s: State, geom: Geometry):
+        a = model.full_fractions(s.alpha)
+        rho = model.density(s.alpha)
+        eta = model.viscosity(s.alpha, s.u, s.p)
+        L = velocity_gradient(g, model.sides, s.u)
+        out = {f"alpha.{c}": a[k] for k, c in enumerate(components)}
+        out.update(p=s.p, u=cell_velocity(g, s.u), rho=rho, nu=eta / rho, D_norm=strain_rate_norm(L))
+        return out
+
+    return fields
+
+
+def _host(d):
+    return {k: np.asarray(v) for k, v in d.items()}
+
+
+# --------------------------------------------------------------------------------------
+# the run
+# --------------------------------------------------------------------------------------
+def _state_arrays(s: State) -> dict[str, np.ndarray]:
+    out = {"t": np.asarray(s.t), "step": np.asarray(s.step), "dt": np.asarray(s.dt), "p": np.asarray(s.p),
+           "alpha": np.asarray(s.alpha)}
+    for d, x in enumerate(s.u):
+        out[f"u{d}"] = np.asarray(x)
+    return out
+
+
+def _state_from(arrays, ndim) -> State:
+    return State(jnp.asarray(arrays["t"]), jnp.asarray(arrays["step"]), jnp.asarray(arrays["dt"]),
+                 tuple(jnp.asarray(arrays[f"u{d}"]) for d in range(ndim)), jnp.asarray(arrays["p"]),
+                 jnp.asarray(arrays["alpha"]))
+
+
+class _Stats:
+    def __init__(self):
+        self.dts, self.p_iter, self.v_iter, self.cfl, self.vcfl = [], [], [], [], []
+        self.t_step = 0.0
+
+    def add(self, info):
+        self.dts.append(float(info.dt))
+        self.p_iter.append(int(info.p_iter))
+        self.v_iter.append(int(info.v_iter))
+        self.cfl.append(float(info.cfl))
+        self.vcfl.append(float(info.visc_cfl))
+
+    def to_meta(self):
+        return {"dts": self.dts, "p_iter": self.p_iter, "v_iter": self.v_iter, "cfl": self.cfl, "vcfl": self.vcfl,
+                "t_step": self.t_step}
+
+    @classmethod
+    def from_meta(cls, m):
+        s = cls()
+        s.dts, s.p_iter, s.v_iter, s.cfl, s.vcfl = m["dts"], m["p_iter"], m["v_iter"], m["cfl"], m["vcfl"]
+        s.t_step = m.get("t_step", 0.0)
+        return s
+
+
+def _where_max(arr, grid: Grid) -> str:
+    a = np.asarray(arr)
+    bad = ~np.isfinite(a)
+    idx = np.unravel_index(np.argmax(bad) if bad.any() else np.argmax(np.abs(a)), a.shape)
+    shp = a.shape
+    xs = []
+    for d, i in enumerate(idx):
+        n = grid.shape[d]
+        x = grid.lo[d] + (i + (0.5 if shp[d] == n else 0.0)) * grid.dx[d]
+        xs.append(f"{x:.4g}")
+    return "(" + ", ".join(xs) + ") m"
+
+
+def _check(info, prev: State, new: State, model: Model, step: int):
+    g = model.grid
+    t = float(prev.t)
+    if not bool(info.finite):
+        arrs = [np.asarray(x) for x in new.u] + [np.asarray(new.p)]
+        where = next((_where_max(a, g) for a in arrs if not np.all(np.isfinite(a))), "unknown")
+        raise SimulationError(f"t = {t:.6g} s, step {step}: non-finite values (NaN/inf) near {where}")
+    rate = sum(float(jnp.max(jnp.abs(new.u[d]))) / g.dx[d] for d in range(g.ndim))
+    cfl_after = rate * float(info.dt)
+    if cfl_after > 2.0:
+        d = int(np.argmax([float(jnp.max(jnp.abs(new.u[k]))) / g.dx[k] for k in range(g.ndim)]))
+        raise SimulationError(f"t = {t:.6g} s, step {step}: runaway CFL {cfl_after:.3g} (> 2) with "
+                              f"|u| = {float(info.umax):.3g} m/s near {_where_max(new.u[d], g)}")
+    if not bool(info.p_ok):
+        raise SimulationError(f"t = {t:.6g} s, step {step}: pressure solver did not converge "
+                              f"({int(info.p_iter)} iterations, residual {float(info.p_res):.2e})")
+    if not bool(info.v_ok):
+        raise SimulationError(f"t = {t:.6g} s, step {step}: viscous solver did not converge "
+                              f"({int(info.v_iter)} iterations, residual {float(info.v_res):.2e})")
+
+
+def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
+             max_steps: int | None = None) -> dict:
+    from .io.checkpoint import load_checkpoint, save_checkpoint
+    from .io.summary import write_summary
+    from .io.vtk import PvdSeries
+    from .io.atomic import atomic_write_text
+    from .probes import ProbeWriter, make_probe
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    wall0 = time.perf_counter()
+    model, geom, state, components = build(case)
+    grid = model.grid
+    t_end = float(case.time.end)
+    every = float(case.output.every)
+    probe_every = float(case.output.probe_every)
+    max_steps = max_steps or case.time.max_steps
+    ckpt_path = out_dir / "checkpoint.npz"
+    fields_fn = make_field_fn(model, components)
+
+    vol0 = np.asarray(model.volumes(state.alpha, geom))
+    stats = _Stats()
+    n_out = 0
+    wall_prev = 0.0
+    restart_time = None
+    if restart:
+        if not ckpt_path.exists():
+            raise SimulationError(f"--restart: no checkpoint at {ckpt_path}")
+        arrays, meta = load_checkpoint(ckpt_path)
+        state = _state_from(arrays, grid.ndim)
+        stats = _Stats.from_meta(meta["stats"])
+        n_out = int(meta["n_out"])
+        vol0 = np.asarray(meta["vol0"])
+        wall_prev = float(meta.get("wall_time_s", 0.0))
+        restart_time = float(state.t)
+    atomic_write_text(out_dir / "case.toml", case.to_toml())
+
+    probes = [make_probe(p, grid, components) for p in case.probe_specs()]
+    pw = ProbeWriter(out_dir, probes, restart_time=restart_time)
+    pvd = PvdSeries(out_dir, "fields", restart_time=restart_time)
+    vtk_fields = set(case.output.fields)
+
+    def vtk_select(f):
+        keep = {}
+        for k, v in f.items():
+            base = k.split(".")[0]
+            if base in vtk_fields or k in vtk_fields or base == "D_norm":
+                keep[k] = v
+        return keep
+
+    # compile once, timed apart from running
+    step_fn = jax.jit(model.step)
+    t0 = time.perf_counter()
+    t_stop0 = jnp.asarray(min(t_end, (n_out + (0 if restart else 1)) * every) if every > 0 else t_end)
+    compiled = step_fn.lower(state, geom, t_stop0).compile()
+    compile_time = time.perf_counter() - t0
+
+    def write_fields(s):
+        f = _host(fields_fn(s, geom))
+        pvd.write(grid, vtk_select(f), float(s.t))
+        return f
+
+    if not restart:
+        f = write_fields(state)
+        pw.sample(f, 0.0)
+        n_out = 1
+
+    def save(s, status="running"):
+        meta = {"stats": stats.to_meta(), "n_out": n_out, "vol0": vol0.tolist(), "status": status,
+                "wall_time_s": wall_prev + time.perf_counter() - wall0, "case": case.name}
+        save_checkpoint(ckpt_path, _state_arrays(s), meta)
+        pw.flush()
+
+    bar = None
+    if progress:
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+        bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(),
+                       TextColumn("t = {task.completed:.4g} / {task.total:.4g} s"),
+                       TextColumn("dt = {task.fields[dt]:.2e} s"), TimeRemainingColumn())
+        bar.start()
+        task = bar.add_task(case.name, total=t_end, completed=float(state.t), dt=float(state.dt))
+
+    last_ckpt = time.perf_counter()
+    ckpt_every = 60.0 * float(case.output.checkpoint_minutes)
+    next_probe = float(state.t) + probe_every
+    status = "completed"
+    error = None
+    try:
+        while float(state.t) < t_end * (1 - 1e-12) and (max_steps is None or int(state.step) < max_steps):
+            t_stop = min(t_end, n_out * every)
+            ts = time.perf_counter()
+            new, info = compiled(state, geom, jnp.asarray(t_stop))
+            info = jax.device_get(info)
+            stats.t_step += time.perf_counter() - ts
+            _check(info, state, new, model, int(state.step))
+            state = new
+            stats.add(info)
+            t = float(state.t)
+            f = None
+            if probe_every == 0.0 or t >= next_probe - 1e-12 or t >= t_end * (1 - 1e-12):
+                f = _host(fields_fn(state, geom))
+                pw.sample(f, t)
+                next_probe = t + probe_every
+            if t >= n_out * every * (1 - 1e-12) or t >= t_end * (1 - 1e-12):
+                write_fields(state)
+                n_out += 1
+            if time.perf_counter() - last_ckpt > ckpt_every:
+                save(state)
+                last_ckpt = time.perf_counter()
+            if bar is not None:
+                bar.update(task, completed=t, dt=float(info.dt))
+    except SimulationError as e:
+        status, error = "failed", str(e)
+    except KeyboardInterrupt:
+        status, error = "interrupted", f"interrupted by the user at t = {float(state.t):.6g} s"
+    finally:
+        if bar is not None:
+            bar.stop()
+    save(state, status)
+    pw.flush()
+
+    vol1 = np.asarray(model.volumes(state.alpha, geom))
+    dts = np.asarray(stats.dts) if stats.dts else np.asarray([np.nan])
+    summary = {
+        "slidewave_version": __version__,
+        "case": case.name,
+        "status": status,
+        "error": error,
+        "cells": list(grid.shape),
+        "steps": int(state.step),
+        "sim_time_s": float(state.t),
+        "wall_time_s": wall_prev + time.perf_counter() - wall0,
+        "compile_time_s": compile_time,
+        "step_time_s": stats.t_step,
+        "dt": {"min": float(dts.min()), "mean": float(dts.mean()), "max": float(dts.max())},
+        "cfl": {"max": float(np.max(stats.cfl)) if stats.cfl else None},
+        "viscous_cfl": {"max": float(np.max(stats.vcfl)) if stats.vcfl else None,
+                        "mean": float(np.mean(stats.vcfl)) if stats.vcfl else None},
+        "solver_iterations": {
+            "pressure": {"mean": float(np.mean(stats.p_iter)) if stats.p_iter else None,
+                         "max": int(np.max(stats.p_iter)) if stats.p_iter else None},
+            "viscous": {"mean": float(np.mean(stats.v_iter)) if stats.v_iter else None,
+                        "max": int(np.max(stats.v_iter)) if stats.v_iter else None},
+        },
+        "volumes": {c: {"initial": float(vol0[k]), "final": float(vol1[k])} for k, c in enumerate(components)},
+        "probes": pw.final_values(),
+        "cell_steps_per_s": grid.ncells * len(stats.dts) / stats.t_step if stats.t_step > 0 else None,
+    }
+    write_summary(out_dir / "summary.json", summary)
+    pw.close()
+    if status == "failed":
+        raise SimulationError(error)
+    if status == "interrupted":
+        raise KeyboardInterrupt
+    return summary

@@ -1,0 +1,98 @@
+"""Linear solvers: symmetry of the operators, GMG-PCG against a direct sparse solve."""
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spla
+
+import slidewave  # noqa: F401  (float64)
+from slidewave.grid.mac import Grid
+from slidewave.numerics import pressure as P
+from slidewave.numerics import stencil as st
+from slidewave.numerics import viscous as V
+from slidewave.numerics.momentum import face_density
+
+N = (32, 16)
+
+
+def _dense(apply, shape):
+    n = int(np.prod(shape))
+    cols = jax.vmap(lambda e: apply(e.reshape(shape)).ravel())(jnp.eye(n))
+    return np.asarray(cols).T
+
+
+@pytest.mark.parametrize("axisym", [False, True])
+def test_pressure_gmg_pcg_matches_direct_at_1e6_jump(axisym):
+    g = Grid(N, (0.0, 0.0), (1.0, 0.5), axisym)
+    sides = (("axis" if axisym else "no_slip", "no_slip"), ("no_slip", "open"))
+    X, Y = g.mesh()
+    rho = jnp.asarray(np.where((X - 0.5) ** 2 + (Y - 0.25) ** 2 < 0.02, 1e6, 1.0))
+    ap = tuple(jnp.ones(g.face_shape(d)) for d in range(2))
+    T = P.face_conductance(g, sides, face_density(rho), ap, 1.0)
+    solver = P.PressureSolver(g, sides, 1e-12, 300)
+    b = jnp.asarray(np.cos(3 * X) * np.sin(5 * Y) * g.cell_volume)
+    solid = jnp.zeros(g.shape, bool)
+    x, info = jax.jit(solver.solve)(T, solid, b)
+    lv = solver.levels(T, solid)
+    A = _dense(lambda v: P._apply(lv[0], v), g.shape)
+    assert np.allclose(A, A.T, rtol=0, atol=1e-12 * np.abs(A).max())
+    xd = np.linalg.solve(A, np.asarray(b).ravel())
+    assert bool(info.converged)
+    assert int(info.iterations) < 40
+    assert np.max(np.abs(np.asarray(x).ravel() - xd)) / np.max(np.abs(xd)) < 1e-7
+
+
+def test_pressure_closed_box_singular_consistent():
+    g = Grid(N, (0.0, 0.0), (1.0, 0.5))
+    sides = (("no_slip", "no_slip"), ("no_slip", "no_slip"))
+    X, Y = g.mesh()
+    ap = tuple(jnp.ones(g.face_shape(d)) for d in range(2))
+    T = P.face_conductance(g, sides, face_density(jnp.ones(g.shape)), ap, 1.0)
+    solver = P.PressureSolver(g, sides, 1e-12, 300)
+    b = jnp.asarray(np.cos(np.pi * X) * np.cos(2 * np.pi * Y))  # zero mean
+    x, info = jax.jit(solver.solve)(T, jnp.zeros(g.shape, bool), b)
+    lv = solver.levels(T, jnp.zeros(g.shape, bool))
+    r = b - P._apply(lv[0], x)
+    assert bool(info.converged) and float(jnp.abs(jnp.sum(x))) < 1e-9
+    assert float(jnp.linalg.norm(r) / jnp.linalg.norm(b)) < 1e-10
+
+
+@pytest.mark.parametrize("axisym", [False, True])
+def test_viscous_operator_spd_and_solves_1e8_contrast(axisym):
+    g = Grid(N, (0.0, 0.0), (0.5, 0.25), axisym)
+    sides = (("axis" if axisym else "no_slip", "no_slip"), ("no_slip", "free_slip"))
+    X, Y = g.mesh()
+    slide = (X < 0.2) & (Y < 0.1)
+    rho = jnp.asarray(np.where(slide, 1430.0, 1.0))
+    eta = jnp.asarray(np.where(slide, 1430.0, 1.5e-5))
+    solver = V.ViscousSolver(g, sides, 1e-11, 300)
+    mask = []
+    for d in range(2):
+        m = np.ones(g.face_shape(d))
+        m[st.sl(2, d, 0)] = m[st.sl(2, d, -1)] = 0
+        mask.append(jnp.asarray(m))
+    mask = tuple(mask)
+    rf = face_density(rho)
+    dt = 1e-3
+    lv = solver.levels(rf, eta, dt, mask)
+    # assembled operator on the unknowns is symmetric positive definite
+    n0 = int(np.prod(g.face_shape(0)))
+    shapes = [g.face_shape(0), g.face_shape(1)]
+
+    def flat_apply(v):
+        u = (v[:n0].reshape(shapes[0]), v[n0:].reshape(shapes[1]))
+        y = solver.op.apply(lv[0], u)
+        return jnp.concatenate([y[0].ravel(), y[1].ravel()])
+
+    ntot = n0 + int(np.prod(shapes[1]))
+    A = np.asarray(jax.vmap(flat_apply)(jnp.eye(ntot))).T
+    asym = np.abs(A - A.T).max() / np.abs(A).max()
+    assert asym < 1e-14
+    assert np.linalg.eigvalsh(0.5 * (A + A.T)).min() > 0
+    rhs = (jnp.zeros(shapes[0]), -9.81 * rf[1] * jnp.asarray(solver.face_volume(1)) * mask[1])
+    z = tuple(jnp.zeros(s) for s in shapes)
+    u, info = jax.jit(solver.solve)(rf, eta, dt, mask, rhs, z, z)
+    ud = np.linalg.solve(A, np.concatenate([np.asarray(r).ravel() for r in rhs]))
+    uu = np.concatenate([np.asarray(x).ravel() for x in u])
+    assert bool(info.converged) and int(info.iterations) < 30
+    assert np.abs(uu - ud).max() / np.abs(ud).max() < 1e-8
