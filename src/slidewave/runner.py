@@ -139,6 +139,7 @@ def build(case):
     alpha = frac[1:] / np.where(np.asarray(geom.open_frac) > 0, np.asarray(geom.open_frac), 1.0)[None]
     u = [np.asarray(x) * np.asarray(geom.face_frac[d] > 0) for d, x in enumerate(u)]
     state = model.initial_state(jnp.asarray(alpha), tuple(jnp.asarray(x) for x in u))
+    state = state._replace(p=jax.jit(model.initial_pressure)(state, geom))
     return model, geom, state, components
 
 

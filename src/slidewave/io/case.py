@@ -127,7 +127,7 @@ SIDES_3D = SIDES_2D + ("z_lo", "z_hi")
 VTK_FIELDS = ("alpha", "u", "p", "rho", "nu")
 PROBE_FIELDS = ("p", "u", "rho", "nu", "speed", "alpha.<material>")
 SHAPES = ("box", "polygon", "sphere", "cylinder", "below", "plane", "ring")
-BOUNDARY_TYPES = ("no_slip", "free_slip", "open", "inlet", "axis")
+BOUNDARY_TYPES = ("no_slip", "free_slip", "open", "inlet", "axis", "periodic")
 PROBE_TYPES = ("point", "gauge", "line", "extent", "integral")
 
 
@@ -474,6 +474,11 @@ class Axis(_Model):
     type: Literal["axis"] = Field(description="axis")
 
 
+class Periodic(_Model):
+    """Both sides of an axis: what leaves through one side enters through the other."""
+    type: Literal["periodic"] = Field(description="periodic")
+
+
 class Inlet(_Model):
     type: Literal["inlet"] = Field(description="inlet")
     component: str = Field(description="the material flowing in")
@@ -492,8 +497,8 @@ class Inlet(_Model):
         return self
 
 
-Boundary = Annotated[Union[NoSlip, FreeSlip, Open, Inlet, Axis], Field(discriminator="type")]
-_BND_DESC = "a table { type = ... }: no_slip, free_slip, open, inlet, axis"
+Boundary = Annotated[Union[NoSlip, FreeSlip, Open, Inlet, Axis, Periodic], Field(discriminator="type")]
+_BND_DESC = "a table { type = ... }: no_slip, free_slip, open, inlet, axis, periodic"
 
 
 class Boundaries(_Model):
@@ -739,6 +744,13 @@ class Case(_Model):
             if on_axis and side == "x_lo" and b.type != "axis":
                 raise _invalid("x_lo must be the axis when lo[0] = 0 in axisymmetric mode", b.type, "axis",
                                f"{path}.type")
+            if b.type == "periodic":
+                other = side[:-2] + ("hi" if side.endswith("lo") else "lo")
+                ob = getattr(self.boundaries, other)
+                if ob is None or ob.type != "periodic":
+                    raise _invalid(f"periodic needs both sides of the axis; {other} is "
+                                   f"{ob.type if ob is not None else 'no_slip'}", "periodic",
+                                   f"{other} = {{ type = \"periodic\" }} too", f"{path}.type")
             if b.type == "inlet":
                 need_material(b.component, f"{path}.component")
                 if b.range is not None:

@@ -24,7 +24,7 @@ from ..grid.mac import Grid
 from ..numerics import stencil as st
 from ..numerics.boundary import Sides, pressure_dirichlet
 from ..numerics.momentum import advect_momentum, face_density
-from ..numerics.pressure import PressureSolver, divergence, face_conductance, gradient_update
+from ..numerics.pressure import PressureSolver, divergence, face_conductance, face_gradient, gradient_update
 from ..numerics.viscous import ViscousSolver, _volume
 from ..numerics.vof import advect_vof
 
@@ -117,7 +117,8 @@ class Model:
     def boundary_face_mask(self, d: int) -> np.ndarray:
         """1 on interior faces normal to d, 0 on the two boundary layers."""
         m = np.ones(self.grid.face_shape(d))
-        m[st.sl(self.grid.ndim, d, 0)] = 0.0
+        if self.sides[d][0] != "periodic":  # periodic: the first face is an unknown, the last its copy
+            m[st.sl(self.grid.ndim, d, 0)] = 0.0
         m[st.sl(self.grid.ndim, d, -1)] = 0.0
         return m
 
@@ -263,16 +264,7 @@ class Model:
 
     def pressure_gradient(self, p):
         """grad p on faces (Pa/m); p = 0 beyond open sides, 0 on walls."""
-        g = self.grid
-        out = []
-        for d in range(g.ndim):
-            h = g.dx[d]
-            inv = np.full(g.shape[d] + 1, 1.0 / h)
-            lo, hi = self.sides[d]
-            inv[0] = 2.0 / h if pressure_dirichlet(lo) else 0.0
-            inv[-1] = 2.0 / h if pressure_dirichlet(hi) else 0.0
-            out.append(st.diff(st.pad0(p, d), d) * jnp.asarray(inv.reshape(_bshape(g, d))))
-        return tuple(out)
+        return face_gradient(self.grid, self.sides, p)
 
     def fixed_values(self, u, gradp, rho_face, dt):
         """Velocity on the faces the viscous solve does not touch.
@@ -299,6 +291,29 @@ class Model:
         if p is None:
             p = jnp.zeros(g.shape)
         return State(jnp.asarray(0.0), jnp.asarray(0), jnp.asarray(self.num.dt_init), tuple(u), p, jnp.asarray(alpha))
+
+    def initial_pressure(self, s: State, geom: Geometry):
+        """Pressure in balance with gravity for the initial densities (Pa).
+
+        Projecting the field g (on every face the projection controls) gives p with
+        grad p / rho_f = g wherever a hydrostatic balance exists, so a fluid at rest starts with
+        u** = 0 and the viscous step never sees the splitting error of a p = 0 start.
+        """
+        g = self.grid
+        rho_f = face_density(self.density(s.alpha))
+        mask = self.unknown_mask(geom)
+        ug = []
+        for d in range(g.ndim):
+            m = np.asarray(self.boundary_face_mask(d))
+            for side, idx in ((0, 0), (1, -1)):
+                if pressure_dirichlet(self.sides[d][side]):
+                    m[st.sl(g.ndim, d, idx)] = 1.0
+            ug.append(self.phys.gravity[d] * jnp.asarray(m) * (geom.face_frac[d] > 0))
+        if any(self.psolve.periodic):
+            ug = [st.sync_faces(x, d) if self.psolve.periodic[d] else x for d, x in enumerate(ug)]
+        T = face_conductance(g, self.sides, rho_f, geom.face_frac, 1.0)
+        phi, info = self.psolve.solve(T, geom.open_frac <= 0.0, -divergence(g, tuple(ug), geom.face_frac))
+        return phi
 
     def volumes(self, alpha, geom: Geometry):
         """Volume of each component including the background (m^3; m^2 per m in 2D planar)."""

@@ -3,18 +3,26 @@
 ``Sides`` is a tuple over axes of (lo_kind, hi_kind) strings, static under jit.
 Kinds: ``no_slip``, ``free_slip``, ``open`` (atmosphere: p = 0, in/outflow, stress free),
 ``inlet`` (a no-slip wall through which a prescribed normal velocity enters), ``axis``
-(r = 0 of an axisymmetric grid: u_r = 0, symmetric u_z).
+(r = 0 of an axisymmetric grid: u_r = 0, symmetric u_z), ``periodic`` (both sides of an
+axis; the last face along that axis is the first one again).
 """
 from __future__ import annotations
 
-KINDS = ("no_slip", "free_slip", "open", "inlet", "axis")
+KINDS = ("no_slip", "free_slip", "open", "inlet", "axis", "periodic")
 
 Sides = tuple[tuple[str, str], ...]
 
 
-def tangential_sign(kind: str) -> float:
-    """Ghost = sign * interior for the tangential velocity: -1 makes it vanish on the wall."""
+def tangential_sign(kind: str):
+    """Ghost = sign * interior for the tangential velocity: -1 makes it vanish on the wall;
+    None: periodic (ghost from the other end)."""
+    if kind == "periodic":
+        return None
     return -1.0 if kind in ("no_slip", "inlet") else 1.0
+
+
+def periodic_axes(sides: "Sides") -> tuple[bool, ...]:
+    return tuple(lo == "periodic" for lo, _ in sides)
 
 
 def pressure_dirichlet(kind: str) -> bool:

@@ -15,10 +15,11 @@ jump: the heavy fluid's momentum is never handed to a light-fluid cell with the 
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 
 from ..grid.mac import Grid
 from . import stencil as st
-from .boundary import Sides, tangential_sign
+from .boundary import Sides, periodic_axes, tangential_sign
 from .viscous import _volume
 
 
@@ -26,10 +27,18 @@ def _vanleer(a, b):
     return jnp.where(a * b > 0, 2.0 * a * b / jnp.where(a + b == 0, 1.0, a + b), 0.0)
 
 
-def _face_value(q, axis: int, flux, limiter: str):
-    """Upwind-biased value at the n-1 interfaces between n values of q along ``axis``."""
+def _face_value(q, axis: int, flux, limiter: str, periodic_faces: bool = False):
+    """Upwind-biased value at the n-1 interfaces between n values of q along ``axis``.
+
+    ``periodic_faces``: q holds periodic face values (last == first), so the outer
+    neighbours wrap around instead of being replicated.
+    """
     n = q.ndim
-    qe = jnp.concatenate([q[st.sl(n, axis, slice(0, 1))], q, q[st.sl(n, axis, slice(-1, None))]], axis=axis)
+    if periodic_faces:
+        lo, hi = q[st.sl(n, axis, slice(-2, -1))], q[st.sl(n, axis, slice(1, 2))]
+    else:
+        lo, hi = q[st.sl(n, axis, slice(0, 1))], q[st.sl(n, axis, slice(-1, None))]
+    qe = jnp.concatenate([lo, q, hi], axis=axis)
     qll = qe[st.sl(n, axis, slice(0, -3))]
     ql = qe[st.sl(n, axis, slice(1, -2))]
     qr = qe[st.sl(n, axis, slice(2, -1))]
@@ -63,25 +72,35 @@ def advect_momentum(grid: Grid, sides: Sides, u: tuple, rho_face: tuple, mass_fl
     """
     nd = grid.ndim
     signs = tuple((tangential_sign(a), tangential_sign(b)) for a, b in sides)
+    periodic = periodic_axes(sides)
+    pad = lambda x, a: st.wrap_pad(x, a) if periodic[a] else st.pad0(x, a)
     u_out, rho_out = [], []
     for d in range(nd):
-        V = jnp.asarray(_volume(grid, (d,)))
+        Vn = np.array(_volume(grid, (d,)))
+        if periodic[d]:  # the seam face has a whole control volume, not two halves
+            Vn[st.sl(nd, d, 0)] *= 2.0
+            Vn[st.sl(nd, d, -1)] *= 2.0
+        V = jnp.asarray(Vn)
         mom = rho_face[d] * u[d] * V
         mass = rho_face[d] * V
         for e in range(nd):
             if e == d:
                 F = st.avg(mass_flux[d], d)  # at cell centres
-                q = _face_value(u[d], d, F, limiter)
-                mom = mom - st.diff(st.pad0(F * q, d), d)
-                mass = mass - st.diff(st.pad0(F, d), d)
+                q = _face_value(u[d], d, F, limiter, periodic[d])
+                mom = mom - st.diff(pad(F * q, d), d)
+                mass = mass - st.diff(pad(F, d), d)
             else:
-                F = st.avg(st.pad0(mass_flux[e], d), d)  # on (d, e) edges
+                F = st.avg(pad(mass_flux[e], d), d)  # on (d, e) edges
                 line = st.ghost_pad(u[d], e, *signs[e])
                 q = _face_value(line, e, F, limiter)
                 mom = mom - st.diff(F * q, e)
                 mass = mass - st.diff(F, e)
         mass = jnp.maximum(mass, rho_floor * V)
         ok = mask[d] > 0
-        u_out.append(jnp.where(ok, mom / jnp.where(ok, mass, 1.0), u[d]))
-        rho_out.append(jnp.where(ok, mass / V, rho_face[d]))
+        ud = jnp.where(ok, mom / jnp.where(ok, mass, 1.0), u[d])
+        rd = jnp.where(ok, mass / V, rho_face[d])
+        if periodic[d]:
+            ud, rd = st.sync_faces(ud, d), st.sync_faces(rd, d)
+        u_out.append(ud)
+        rho_out.append(rd)
     return tuple(u_out), tuple(rho_out)

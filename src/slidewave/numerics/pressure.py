@@ -22,7 +22,7 @@ import numpy as np
 
 from ..grid.mac import Grid
 from . import stencil as st
-from .boundary import Sides, all_neumann, pressure_dirichlet
+from .boundary import Sides, all_neumann, periodic_axes, pressure_dirichlet
 from .krylov import pcg
 from .multigrid import MGOps, dense_factor, vcycle
 
@@ -34,17 +34,22 @@ class PLevel(NamedTuple):
     red: jnp.ndarray  # cells, 1.0 on red points
 
 
-def _apply(c: PLevel, p):
+def _pad(p, d: int, periodic: tuple):
+    """Ghost pressure: 0 (open sides; wall faces have T = 0 anyway) or periodic wrap."""
+    return st.wrap_pad(p, d) if periodic and periodic[d] else st.pad0(p, d)
+
+
+def _apply(c: PLevel, p, periodic: tuple = ()):
     out = c.extra * p
     for d, t in enumerate(c.T):
-        out = out - st.diff(t * st.diff(st.pad0(p, d), d), d)
+        out = out - st.diff(t * st.diff(_pad(p, d, periodic), d), d)
     return out
 
 
-def _smooth(c: PLevel, p, b, reverse):
+def _smooth(c: PLevel, p, b, reverse, periodic: tuple = ()):
     colours = (1.0 - c.red, c.red) if reverse else (c.red, 1.0 - c.red)
     for m in colours:
-        p = p + m * (b - _apply(c, p)) / c.diag
+        p = p + m * (b - _apply(c, p, periodic)) / c.diag
     return p
 
 
@@ -56,7 +61,13 @@ def _prolong(c: PLevel, e):
     return st.repeat2(e)
 
 
-OPS = MGOps(apply=_apply, smooth=_smooth, restrict=_restrict, prolong=_prolong)
+def make_ops(periodic: tuple = ()) -> MGOps:
+    return MGOps(apply=lambda c, x: _apply(c, x, periodic),
+                 smooth=lambda c, x, b, rev: _smooth(c, x, b, rev, periodic),
+                 restrict=_restrict, prolong=_prolong)
+
+
+OPS = make_ops()
 
 
 def _level(T: tuple, extra) -> PLevel:
@@ -98,10 +109,11 @@ def face_conductance(grid: Grid, sides: Sides, rho_face: tuple, aperture: tuple,
         dist = np.full(grid.shape[d] + 1, h)
         lo_kind, hi_kind = sides[d]
         wall = np.ones(grid.shape[d] + 1)
-        dist[0] = dist[-1] = 0.5 * h
-        if not pressure_dirichlet(lo_kind):
+        if lo_kind != "periodic":
+            dist[0] = dist[-1] = 0.5 * h
+        if not (pressure_dirichlet(lo_kind) or lo_kind == "periodic"):
             wall[0] = 0.0
-        if not pressure_dirichlet(hi_kind):
+        if not (pressure_dirichlet(hi_kind) or hi_kind == "periodic"):
             wall[-1] = 0.0
         shp = [1] * grid.ndim
         shp[d] = -1
@@ -118,6 +130,8 @@ class PressureSolver:
         self.tol, self.max_iter = tol, max_iter
         self.nlev = n_levels(grid.shape, coarsest_cells)
         self.singular = all_neumann(sides)
+        self.periodic = periodic_axes(sides)
+        self.ops = make_ops(self.periodic)
 
     def levels(self, T: tuple, solid):
         """``solid``: cells with no open face (get a unit diagonal)."""
@@ -134,9 +148,9 @@ class PressureSolver:
         fluid = jnp.where(solid, 0.0, 1.0)
         if self.singular:  # closed box: remove the constant null space from the data
             b = b - fluid * jnp.sum(b) / jnp.sum(fluid)
-        coarse = dense_factor(_apply, lv[-1], jnp.zeros_like(lv[-1].extra), singular=self.singular)
-        precond = lambda r: vcycle(OPS, lv, coarse, r)
-        apply = lambda x: _apply(lv[0], x)
+        coarse = dense_factor(self.ops.apply, lv[-1], jnp.zeros_like(lv[-1].extra), singular=self.singular)
+        precond = lambda r: vcycle(self.ops, lv, coarse, r)
+        apply = lambda x: self.ops.apply(lv[0], x)
         x0 = jnp.zeros_like(b) if x0 is None else x0
         x, info = pcg(apply, b, x0, precond, self.tol, self.max_iter, atol=1e-300)
         if self.singular:
@@ -152,21 +166,25 @@ def divergence(grid: Grid, u: tuple, aperture: tuple):
     return out
 
 
-def gradient_update(grid: Grid, sides: Sides, u: tuple, phi, rho_face: tuple, aperture: tuple, dt):
-    """u - dt / rho_f grad phi on every face that the projection controls (interior + open)."""
+def face_gradient(grid: Grid, sides: Sides, phi):
+    """grad phi on every face (per m): 0 on walls, phi = 0 beyond open sides, wrapped if periodic."""
     out = []
     for d in range(grid.ndim):
         h = grid.dx[d]
-        n = grid.shape[d] + 1
-        inv = np.full(n, 1.0 / h)
-        inv[0] = inv[-1] = 2.0 / h
+        inv = np.full(grid.shape[d] + 1, 1.0 / h)
         lo_kind, hi_kind = sides[d]
-        if not pressure_dirichlet(lo_kind):
-            inv[0] = 0.0
-        if not pressure_dirichlet(hi_kind):
-            inv[-1] = 0.0
+        periodic = lo_kind == "periodic"
+        if not periodic:
+            inv[0] = 2.0 / h if pressure_dirichlet(lo_kind) else 0.0
+            inv[-1] = 2.0 / h if pressure_dirichlet(hi_kind) else 0.0
         shp = [1] * grid.ndim
         shp[d] = -1
-        g = st.diff(st.pad0(phi, d), d) * jnp.asarray(inv.reshape(shp))
-        out.append(u[d] - jnp.where(aperture[d] > 0, dt * g / rho_face[d], 0.0))
+        pp = st.wrap_pad(phi, d) if periodic else st.pad0(phi, d)
+        out.append(st.diff(pp, d) * jnp.asarray(inv.reshape(shp)))
     return tuple(out)
+
+
+def gradient_update(grid: Grid, sides: Sides, u: tuple, phi, rho_face: tuple, aperture: tuple, dt):
+    """u - dt / rho_f grad phi on every face that the projection controls (interior + open)."""
+    g = face_gradient(grid, sides, phi)
+    return tuple(u[d] - jnp.where(aperture[d] > 0, dt * g[d] / rho_face[d], 0.0) for d in range(grid.ndim))

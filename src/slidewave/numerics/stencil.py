@@ -25,21 +25,46 @@ def diff(x, axis: int):
     return x[sl(n, axis, slice(1, None))] - x[sl(n, axis, slice(None, -1))]
 
 
-def ghost_pad(x, axis: int, s_lo: float, s_hi: float):
-    """Append one ghost layer at each end along ``axis``: ghost = sign * adjacent value."""
+def ghost_pad(x, axis: int, s_lo, s_hi):
+    """Append one ghost layer at each end along ``axis``: ghost = sign * adjacent value.
+
+    A sign of None means periodic: the ghost is the value from the other end.
+    """
     n = x.ndim
     first = x[sl(n, axis, slice(0, 1))]
     last = x[sl(n, axis, slice(-1, None))]
+    if s_lo is None:
+        return jnp.concatenate([last, x, first], axis=axis)
     return jnp.concatenate([s_lo * first, x, s_hi * last], axis=axis)
 
 
-def ghost_pad_t(z, axis: int, s_lo: float, s_hi: float):
+def ghost_pad_t(z, axis: int, s_lo, s_hi):
     """Transpose of ``ghost_pad``."""
     n = z.ndim
     inner = z[sl(n, axis, slice(1, -1))]
+    if s_lo is None:
+        inner = inner.at[sl(n, axis, -1)].add(z[sl(n, axis, 0)])
+        return inner.at[sl(n, axis, 0)].add(z[sl(n, axis, -1)])
     inner = inner.at[sl(n, axis, 0)].add(s_lo * z[sl(n, axis, 0)])
     inner = inner.at[sl(n, axis, -1)].add(s_hi * z[sl(n, axis, -1)])
     return inner
+
+
+def wrap_pad(x, axis: int):
+    """One periodic ghost layer at each end (cell fields)."""
+    return ghost_pad(x, axis, None, None)
+
+
+def sync_faces(x, axis: int):
+    """Periodic face arrays: the last face is the first one again."""
+    n = x.ndim
+    return x.at[sl(n, axis, -1)].set(x[sl(n, axis, 0)])
+
+
+def fold_faces(x, axis: int):
+    """Transpose of ``sync_faces`` restricted to the first face: add the last face onto it."""
+    n = x.ndim
+    return x.at[sl(n, axis, 0)].add(x[sl(n, axis, -1)])
 
 
 def diff_t(y, axis: int):

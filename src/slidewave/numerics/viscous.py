@@ -26,7 +26,7 @@ import numpy as np
 
 from ..grid.mac import Grid
 from . import stencil as st
-from .boundary import Sides, tangential_sign
+from .boundary import Sides, periodic_axes, tangential_sign
 from .krylov import pcg
 from .multigrid import MGOps, dense_factor, vcycle
 
@@ -55,6 +55,13 @@ class ViscousOperator:
         self.ndim = grid.ndim
         self.axisym = grid.axisymmetric
         self.signs = tuple((tangential_sign(a), tangential_sign(b)) for a, b in sides)
+        self.periodic = periodic_axes(sides)
+
+    def sync(self, u):
+        return tuple(st.sync_faces(x, d) if self.periodic[d] else x for d, x in enumerate(u))
+
+    def fold(self, y):
+        return tuple(st.fold_faces(x, d) if self.periodic[d] else x for d, x in enumerate(y))
 
     # --- strain map B and its transpose --------------------------------------------
     def strain(self, c: VLevel, u):
@@ -88,8 +95,9 @@ class ViscousOperator:
         return tuple(c.M[d] * u[d] + v[d] for d in range(self.ndim))
 
     def apply(self, c: VLevel, u):
-        x = tuple(m * ui for m, ui in zip(c.mask, u))
-        y = self.apply_raw(c, x)
+        # periodic axes: the last face copies the first (P), the result folds back (P^T): symmetric
+        x = self.sync(tuple(m * ui for m, ui in zip(c.mask, u)))
+        y = self.fold(self.apply_raw(c, x))
         return tuple(m * yi + (1.0 - m) * ui for m, yi, ui in zip(c.mask, y, u))
 
     # --- multigrid pieces ------------------------------------------------------------
@@ -106,6 +114,7 @@ class ViscousOperator:
 
     def prolong(self, c: VLevel, e):
         out = []
+        e = self.sync(e)
         for d in range(self.ndim):
             x = e[d]
             n = x.ndim
@@ -134,6 +143,8 @@ class ViscousOperator:
             odd = x[st.sl(n, d, slice(1, None, 2))]
             # transpose of fine[2I+1] = (coarse[I] + coarse[I+1]) / 2
             even = even + 0.5 * (st.pad0(odd, d, 0, 1) + st.pad0(odd, d, 1, 0))
+            if self.periodic[d]:
+                even = st.fold_faces(even, d)
             out.append(even * c.cmask[d])
         return tuple(out)
 
@@ -161,9 +172,11 @@ def _volume(grid: Grid, staggered: tuple[int, ...]) -> np.ndarray:
     return v
 
 
-def _edge_eta(eta, d: int, e: int):
+def _edge_eta(eta, d: int, e: int, periodic: tuple = ()):
     """Harmonic mean of the cells touching each (d, e) edge (edge-replicated at walls)."""
     def rep(x, a):
+        if periodic and periodic[a]:
+            return st.wrap_pad(x, a)
         n = x.ndim
         return jnp.concatenate([x[st.sl(n, a, slice(0, 1))], x, x[st.sl(n, a, slice(-1, None))]], axis=a)
 
@@ -202,7 +215,7 @@ class ViscousSolver:
             Kh = Kc / jnp.asarray(g.centers(0).reshape(-1, 1) ** 2)
         else:
             Kh = jnp.zeros(())
-        Ke = tuple(4.0 * _edge_eta(eta, d, e) * jnp.asarray(_volume(g, (d, e))) for d, e in _pairs(nd))
+        Ke = tuple(4.0 * _edge_eta(eta, d, e, self.op.periodic) * jnp.asarray(_volume(g, (d, e))) for d, e in _pairs(nd))
         red = tuple(jnp.asarray(st.parity(g.face_shape(d)) == 0, dtype=jnp.float64) for d in range(nd))
         inv_h = tuple(1.0 / h for h in g.dx)
         ones = tuple(jnp.ones(g.face_shape(d)) for d in range(nd))
@@ -210,23 +223,32 @@ class ViscousSolver:
         return c._replace(diag=self._diag(c))
 
     def _diag(self, c: VLevel):
-        """Exact diagonal by probing with 2^ndim interleaved unit patterns per component."""
+        """Exact diagonal by probing with 2^ndim interleaved unit patterns per component.
+
+        Faces of one component with the same index parities never couple, so one probe per
+        (component, parity class) recovers the diagonal; all probes go through a single
+        vmapped operator application (keeps the traced program, and compile time, small).
+        """
         nd = self.grid.ndim
-        diag = []
+        shapes = [c.mask[k].shape for k in range(nd)]
+        probes = [[] for _ in range(nd)]
+        pats = []
         for d in range(nd):
-            shp = c.mask[d].shape
-            acc = jnp.zeros(shp)
             for code in range(2 ** nd):
                 bits = [(code >> a) & 1 for a in range(nd)]
-                pat = np.ones(shp)
+                pat = np.ones(shapes[d])
                 for a in range(nd):
-                    idx = np.arange(shp[a]).reshape([-1 if k == a else 1 for k in range(nd)])
+                    idx = np.arange(shapes[d][a]).reshape([-1 if k == a else 1 for k in range(nd)])
                     pat = pat * ((idx % 2) == bits[a])
-                pat = jnp.asarray(pat)
-                probe = tuple(pat if k == d else jnp.zeros(c.mask[k].shape) for k in range(nd))
-                acc = acc + pat * self.op.apply(c, probe)[d]
-            diag.append(jnp.where(acc > 0, acc, 1.0))
-        return tuple(diag)
+                pats.append((d, pat))
+                for k in range(nd):
+                    probes[k].append(pat if k == d else np.zeros(shapes[k]))
+        batch = tuple(jnp.asarray(np.stack(p)) for p in probes)
+        out = jax.vmap(lambda *u: self.op.apply(c, u))(*batch)
+        diag = [jnp.zeros(shapes[d]) for d in range(nd)]
+        for b, (d, pat) in enumerate(pats):
+            diag[d] = diag[d] + pat * out[d][b]
+        return tuple(jnp.where(x > 0, x, 1.0) for x in diag)
 
     def levels(self, rho_face: tuple, eta, dt, mask: tuple):
         """rho_face per axis (kg/m^3), eta at cells (Pa s), mask per axis (1 unknown)."""
@@ -270,12 +292,14 @@ class ViscousSolver:
         lv = self.levels(rho_face, eta, dt, mask)
         op = self.op
         fixed = tuple((1.0 - m) * uf for m, uf in zip(mask, u_fixed))
-        a_fix = op.apply_raw(lv[0], fixed)
-        b = tuple(m * (r - af) for m, r, af in zip(mask, rhs, a_fix))
+        # a periodic axis' last face is not a boundary value: the first face's unknown sets it
+        fixed = tuple(x.at[st.sl(x.ndim, d, -1)].set(0.0) if op.periodic[d] else x for d, x in enumerate(fixed))
+        a_fix = op.fold(op.apply_raw(lv[0], fixed))
+        b = tuple(m * (r - af) for m, r, af in zip(mask, op.fold(rhs), a_fix))
         zeros = tuple(jnp.zeros_like(m) for m in lv[-1].mask)
         coarse = dense_factor(op.apply, lv[-1], zeros)
         precond = lambda r: vcycle(self.ops, lv, coarse, r)
         x0 = tuple(m * x for m, x in zip(mask, x0))
         x, info = pcg(lambda v: op.apply(lv[0], v), b, x0, precond, self.tol, self.max_iter, atol=1e-300)
-        u = tuple(m * xi + f for m, xi, f in zip(mask, x, fixed))
+        u = op.sync(tuple(m * xi + f for m, xi, f in zip(mask, x, fixed)))
         return u, info

@@ -1,0 +1,169 @@
+"""Core solver against analytic solutions: hydrostatics, Poiseuille (1 and 2 layers, planar and
+axisymmetric) at time steps far beyond the explicit viscous limit, Taylor-Green decay."""
+import numpy as np
+import pytest
+
+from helpers import make_case, simulate
+
+G = 9.81
+
+
+def _hydrostatic(grid, rho_cells, g=G):
+    """Discrete hydrostatic pressure for p = 0 at the open top (rho_face = mean of the cells)."""
+    rho = np.asarray(rho_cells)
+    dz = grid.dx[1]
+    p = np.zeros_like(rho)
+    p[:, -1] = rho[:, -1] * g * dz / 2
+    for j in range(grid.shape[1] - 2, -1, -1):
+        p[:, j] = p[:, j + 1] + 0.5 * (rho[:, j] + rho[:, j + 1]) * g * dz
+    return p
+
+
+@pytest.mark.parametrize("level", [0.25, 0.2])
+def test_water_air_at_rest_stays_at_rest(level):
+    """1 s of water under air: |u| < 1e-6 m/s; p hydrostatic to 1e-8 (relative to its maximum).
+
+    level 0.25 puts the surface on a cell face (the discrete and the exact hydrostatic pressure
+    coincide); 0.2 puts it inside a cell row (compared with the discrete hydrostatic state).
+    """
+    case = make_case(
+        initial={"background": "air", "regions": [{"component": "water", "shape": "below", "level": level}]},
+        boundaries={"y_hi": {"type": "open"}},
+        time={"end": 1.0, "dt_max": 0.02, "dt_init": 0.02},
+    )
+    model, geom, s, infos = simulate(case)
+    umax = max(float(np.abs(np.asarray(x)).max()) for x in s.u)
+    assert umax < 1e-6
+    rho = np.asarray(model.density(s.alpha))
+    p_h = _hydrostatic(model.grid, rho)
+    err = np.abs(np.asarray(s.p) - p_h).max() / p_h.max()
+    assert err < 1e-8
+    if level == 0.25:
+        z = model.grid.centers(1)
+        H = model.grid.hi[1]
+        exact = np.where(z > level, 1.0 * G * (H - z), 1.0 * G * (H - level) + 1000.0 * G * (level - z))
+        assert np.abs(np.asarray(s.p) - exact[None, :]).max() / exact.max() < 1e-8
+
+
+def _channel_case(cells, nu_lo, nu_hi=None, interface=None, G_x=1e-3, dt=0.25, axisym=False, end=None):
+    mats = {"lo": {"density": 1000.0, "viscosity": {"model": "newtonian", "nu": nu_lo}}}
+    regions = []
+    if nu_hi is not None:
+        mats["hi"] = {"density": 1000.0, "viscosity": {"model": "newtonian", "nu": nu_hi}}
+        regions = [{"component": "hi", "shape": "box", "lo": [0.0, interface], "hi": [0.25, 1.0]}]
+    else:
+        mats["hi"] = {"density": 1000.0, "viscosity": {"model": "newtonian", "nu": nu_lo}}
+    if axisym:  # pipe of radius 1 along z: r in [0, 1], periodic in z, gravity along z
+        dom = {"mode": "axisymmetric", "lo": [0.0, 0.0], "hi": [1.0, 0.25], "cells": cells}
+        bnd = {"x_lo": {"type": "axis"}, "x_hi": {"type": "no_slip"},
+               "y_lo": {"type": "periodic"}, "y_hi": {"type": "periodic"}}
+        grav = [0.0, G_x]
+    else:  # channel of height 1 between walls, periodic in x, body force along x
+        dom = {"mode": "planar", "lo": [0.0, 0.0], "hi": [0.25, 1.0], "cells": cells}
+        bnd = {"x_lo": {"type": "periodic"}, "x_hi": {"type": "periodic"},
+               "y_lo": {"type": "no_slip"}, "y_hi": {"type": "no_slip"}}
+        grav = [G_x, 0.0]
+    return make_case(domain=dom, materials=mats, boundaries=bnd, physics={"gravity": grav},
+                     initial={"background": "lo", "regions": regions},
+                     time={"end": end if end is not None else 40 * dt, "dt_max": dt, "dt_init": dt, "cfl": 0.5})
+
+
+def test_plane_poiseuille_nu1_at_1000x_explicit_dt():
+    """nu = 1 m^2/s, dt = 1000 x the explicit limit h^2/(4 nu): stable, steady to 1e-8.
+
+    The steady state equals the exact solution of the discrete equations (second-order wall:
+    u_j = G/(2 nu) (y_j (H - y_j) + h^2/4)), and the error against the analytic profile is
+    (h/H)^2 relative, i.e. second order.
+    """
+    errs = []
+    for n in (16, 32):
+        h = 1.0 / n
+        dt = 1000 * h * h / 4.0
+        case = _channel_case([8, n], nu_lo=1.0, dt=dt)
+        model, geom, s, infos = simulate(case)
+        assert all(bool(i.finite) for i in infos)
+        assert min(float(i.visc_cfl) for i in infos) > 500  # far beyond the explicit limit
+        y = model.grid.centers(1)
+        u = np.asarray(s.u[0])[:-1]
+        exact_discrete = 1e-3 / 2.0 * (y * (1 - y) + h * h / 4)
+        assert np.abs(u - exact_discrete[None]).max() / exact_discrete.max() < 1e-8
+        assert np.abs(np.asarray(s.u[1])).max() < 1e-12
+        analytic = 1e-3 / 2.0 * y * (1 - y)
+        errs.append(np.abs(u - analytic[None]).max() / analytic.max())
+    order = np.log2(errs[0] / errs[1])
+    assert 1.9 < order < 2.1
+
+
+def test_two_layer_poiseuille_viscosity_ratio_1e5():
+    """Bottom layer nu = 1, top layer nu = 1e-5 (ratio 1e5), interface at y = 0.5 on a face."""
+    a, H, f = 0.5, 1.0, 1e-9  # tiny forcing keeps the top layer's CFL step above its diffusion time
+    mu1, mu2 = 1000.0 * 1.0, 1000.0 * 1e-5
+    rho_f = 1000.0 * f
+    # tau = -rho f y + C; u1 = (-rho f y^2/2 + C y)/mu1; u2 = (-rho f y^2/2 + C y + D)/mu2, u2(H) = 0
+    # continuity at a fixes C
+    Dc = lambda C: rho_f * H * H / 2 - C * H
+    C = (rho_f * a * a / 2 * (1 / mu1 - 1 / mu2) + (rho_f * H * H / 2) / mu2) / (a / mu1 - a / mu2 + H / mu2)
+    def analytic(y):
+        return np.where(y < a, (-rho_f * y * y / 2 + C * y) / mu1, (-rho_f * y * y / 2 + C * y + Dc(C)) / mu2)
+    errs = []
+    for n in (16, 32):
+        case = _channel_case([8, n], nu_lo=1.0, nu_hi=1e-5, interface=a, G_x=f, dt=1e6, end=2.0e7)
+        model, geom, s, infos = simulate(case)
+        y = model.grid.centers(1)
+        u = np.asarray(s.u[0])[0]
+        ua = analytic(y)
+        errs.append(np.abs(u - ua).max() / np.abs(ua).max())
+        assert all(bool(i.v_ok) and bool(i.p_ok) for i in infos)
+    assert errs[1] < 2e-3
+    assert np.log2(errs[0] / errs[1]) > 1.8
+
+
+def test_hagen_poiseuille_axisymmetric():
+    """Pipe flow u_z = G/(4 nu) (R^2 - r^2) on the (r, z) grid; second order in h."""
+    errs = []
+    for n in (16, 32):
+        h = 1.0 / n
+        case = _channel_case([n, 8], nu_lo=1.0, axisym=True, dt=1000 * h * h / 4.0)
+        model, geom, s, infos = simulate(case)
+        r = model.grid.centers(0)
+        u = np.asarray(s.u[1])[:, 0]
+        exact = 1e-3 / 4.0 * (1 - r * r)
+        errs.append(np.abs(u - exact).max() / exact.max())
+        assert np.abs(np.asarray(s.u[0])).max() < 1e-12
+    assert errs[1] < 2e-3
+    assert np.log2(errs[0] / errs[1]) > 1.8
+
+
+def test_taylor_green_decay_second_order():
+    """u = sin x cos y e^{-2 nu t} on a periodic [0, 2 pi]^2; dt ~ h^2 so the error is spatial."""
+    errs = []
+    nu, T = 0.05, 0.5
+    for n in (16, 32):
+        h = 2 * np.pi / n
+        dt = 0.4 * h * h
+        case = make_case(
+            domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [2 * np.pi, 2 * np.pi], "cells": [n, n]},
+            materials={"fluid": {"density": 1.0, "viscosity": {"model": "newtonian", "nu": nu}},
+                       "other": {"density": 1.0, "viscosity": {"model": "newtonian", "nu": nu}}},
+            initial={"background": "fluid", "regions": []},
+            boundaries={s: {"type": "periodic"} for s in ("x_lo", "x_hi", "y_lo", "y_hi")},
+            physics={"gravity": [0.0, 0.0]},
+            time={"end": T, "dt_max": dt, "dt_init": dt, "cfl": 0.9},
+        )
+        from slidewave.runner import build
+        import jax, jax.numpy as jnp
+        model, geom, s0, _ = build(case)
+        g = model.grid
+        xf, yf = g.face_mesh(0)
+        u0 = np.sin(xf) * np.cos(yf)
+        xg, yg = g.face_mesh(1)
+        v0 = -np.cos(xg) * np.sin(yg)
+        s = s0._replace(u=(jnp.asarray(u0), jnp.asarray(v0)))
+        step = jax.jit(model.step)
+        while float(s.t) < T * (1 - 1e-12):
+            s, info = step(s, geom, jnp.asarray(T))
+        decay = np.exp(-2 * nu * T)
+        err = np.abs(np.asarray(s.u[0]) - u0 * decay).max()
+        errs.append(err)
+    order = np.log2(errs[0] / errs[1])
+    assert order > 1.8, (errs, order)
