@@ -7,3 +7,10 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 __version__ = "0.1.0"
+
+
+def examples_dir():
+    """Folder of the example case files shipped with the package."""
+    from pathlib import Path
+
+    return Path(__file__).parent / "examples"

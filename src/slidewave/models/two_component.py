@@ -216,51 +216,60 @@ class Model:
     # --- the time step ---------------------------------------------------------------
     def step(self, s: State, geom: Geometry, t_stop):
         """Advance one step, landing on ``t_stop`` (next output or end time) if it is near."""
-        g, phys = self.grid, self.phys
-        nd = g.ndim
         dt, dt_target = self.choose_dt(s, t_stop)
         t_new = jnp.where(jnp.abs(s.t + dt - t_stop) <= 1e-12 * jnp.maximum(1.0, t_stop), t_stop, s.t + dt)
         u = self.apply_inlets(s.u, s.t)
+        alpha, u_star, rho_face = self.advect(s, u, geom, dt)
+        u_visc, eta, vinfo = self.viscous(s, u, alpha, u_star, rho_face, geom, dt)
+        u_new, p_new, pinfo = self.project(s, alpha, u_visc, rho_face, geom, dt)
 
-        # 1. geometric VOF transport
+        conv, visc = self.cfl_numbers(u, self.density(alpha), eta, dt)
+        umax = jnp.max(jnp.asarray([jnp.max(jnp.abs(x)) for x in u_new]))
+        finite = jnp.isfinite(umax) & jnp.all(jnp.isfinite(p_new)) & jnp.all(jnp.isfinite(alpha))
+        info = StepInfo(dt, conv, visc, pinfo.iterations, pinfo.residual, pinfo.converged,
+                        vinfo.iterations, vinfo.residual, vinfo.converged, umax, finite)
+        return State(t_new, s.step + 1, dt_target, u_new, p_new, alpha), info
+
+    def advect(self, s: State, u, geom: Geometry, dt):
+        """Geometric VOF transport, then momentum with the same mass fluxes.
+
+        Returns (alpha_new, u_star, rho_face): the advected velocity and the staggered density
+        transported with it (kg/m^3).
+        """
+        g, phys = self.grid, self.phys
         alpha, flux = advect_vof(s.alpha, u, dt, g, s.step, inflow=self.inflow_fractions(s.t),
                                  open_frac=geom.open_frac, face_frac=geom.face_frac)
         rho_c = jnp.asarray(phys.rho)
         mass_flux = tuple(
             geom.face_frac[d] * self.area[d]
             * (rho_c[0] * u[d] * dt + jnp.tensordot(rho_c[1:] - rho_c[0], flux[d], axes=1))
-            for d in range(nd))
+            for d in range(g.ndim))
+        u_star, rho_face = advect_momentum(g, self.sides, u, face_density(self.density(s.alpha)), mass_flux,
+                                           self.unknown_mask(geom), self.num.limiter, rho_floor=min(phys.rho))
+        return alpha, u_star, rho_face
 
-        # 2. momentum with the same mass fluxes
-        rho_old = self.density(s.alpha)
-        mask = self.unknown_mask(geom)
-        u_star, rho_face = advect_momentum(g, self.sides, u, face_density(rho_old), mass_flux, mask,
-                                           self.num.limiter, rho_floor=min(phys.rho))
-
-        # 3. implicit viscous stress with gravity and the old pressure gradient
-        rho_new = self.density(alpha)
+    def viscous(self, s: State, u, alpha, u_star, rho_face, geom: Geometry, dt):
+        """Backward-Euler viscous stress with gravity and the old pressure gradient (coupled, SPD)."""
+        g, phys = self.grid, self.phys
         eta = self.viscosity(alpha, u, s.p)
         gradp = self.pressure_gradient(s.p)
         rhs = tuple(rho_face[d] * self.face_vol[d] * u_star[d] / dt
-                    + self.face_vol[d] * (rho_face[d] * phys.gravity[d] - gradp[d]) for d in range(nd))
-        u_fixed = self.fixed_values(u, gradp, face_density(rho_new), dt)
-        u_visc, vinfo = self.vsolve.solve(rho_face, eta, dt, mask, rhs, u_fixed, u_star)
+                    + self.face_vol[d] * (rho_face[d] * phys.gravity[d] - gradp[d]) for d in range(g.ndim))
+        u_fixed = self.fixed_values(u, gradp, face_density(self.density(alpha)), dt)
+        u_visc, vinfo = self.vsolve.solve(rho_face, eta, dt, self.unknown_mask(geom), rhs, u_fixed, u_star)
+        return u_visc, eta, vinfo
 
-        # 4. projection onto divergence-free fields
-        rho_proj = tuple(jnp.where(mask[d] > 0, rho_face[d], face_density(rho_new)[d]) for d in range(nd))
+    def project(self, s: State, alpha, u_visc, rho_face, geom: Geometry, dt):
+        """Incremental variable-density projection; returns (u, p, SolveInfo)."""
+        g = self.grid
+        mask = self.unknown_mask(geom)
+        rho_edge = face_density(self.density(alpha))
+        rho_proj = tuple(jnp.where(mask[d] > 0, rho_face[d], rho_edge[d]) for d in range(g.ndim))
         T = face_conductance(g, self.sides, rho_proj, geom.face_frac, dt)
-        solid = geom.open_frac <= 0.0
         b = -divergence(g, u_visc, geom.face_frac)
-        phi, pinfo = self.psolve.solve(T, solid, b)
+        phi, pinfo = self.psolve.solve(T, geom.open_frac <= 0.0, b)
         u_new = gradient_update(g, self.sides, u_visc, phi, rho_proj, geom.face_frac, dt)
-        p_new = s.p + phi
-
-        conv, visc = self.cfl_numbers(u, rho_new, eta, dt)
-        umax = jnp.max(jnp.asarray([jnp.max(jnp.abs(x)) for x in u_new]))
-        finite = jnp.isfinite(umax) & jnp.all(jnp.isfinite(p_new)) & jnp.all(jnp.isfinite(alpha))
-        info = StepInfo(dt, conv, visc, pinfo.iterations, pinfo.residual, pinfo.converged,
-                        vinfo.iterations, vinfo.residual, vinfo.converged, umax, finite)
-        return State(t_new, s.step + 1, dt_target, u_new, p_new, alpha), info
+        return u_new, s.p + phi, pinfo
 
     def pressure_gradient(self, p):
         """grad p on faces (Pa/m); p = 0 beyond open sides, 0 on walls."""

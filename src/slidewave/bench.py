@@ -1,0 +1,100 @@
+"""`slidewave bench`: the dam break at three resolutions, timed by phase.
+
+For each grid: compile time of the whole step (apart from running), median wall time per step
+over batches of steps from a moving state (t = 0.1 s, the collapse under way), the same for
+the three phases (advection = VOF + momentum, viscous solve, pressure solve), the CG
+iterations, and cell-steps per second. Medians over several batches, because these machines
+are shared and noisy.
+"""
+from __future__ import annotations
+
+import json
+import platform
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+RESOLUTIONS = ((64, 32), (128, 64), (256, 128))
+QUICK = ((64, 32), (128, 64))
+
+
+def _median_time(fn, args, repeats: int, batch: int) -> float:
+    out = fn(*args)
+    jax.block_until_ready(out)
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(batch):
+            out = fn(*args)
+        jax.block_until_ready(out)
+        ts.append((time.perf_counter() - t0) / batch)
+    return float(np.median(ts))
+
+
+def bench_case(cells, case_path: Path, warm_time: float = 0.1, repeats: int = 5, batch: int = 10) -> dict:
+    from .io.case import load_case
+    from .runner import build
+
+    case = load_case(case_path, [f"domain.cells=[{cells[0]},{cells[1]}]", "domain.hi=[0.4,0.2]"])
+    model, geom, s, _ = build(case)
+    step = jax.jit(model.step)
+    t0 = time.perf_counter()
+    compiled = step.lower(s, geom, jnp.asarray(10.0)).compile()
+    compile_s = time.perf_counter() - t0
+    iters_p, iters_v, nsteps = [], [], 0
+    while float(s.t) < warm_time:
+        s, info = compiled(s, geom, jnp.asarray(warm_time))
+        nsteps += 1
+    # the step itself, from the moving state, without outputs
+    t_step = _median_time(lambda st: compiled(st, geom, jnp.asarray(10.0)), (s,), repeats, batch)
+    s1, info = compiled(s, geom, jnp.asarray(10.0))
+    # phases, each compiled on its own from the same state
+    dt = info.dt
+    u = model.apply_inlets(s.u, s.t)
+    adv = jax.jit(model.advect)
+    alpha, u_star, rho_face = adv(s, u, geom, dt)
+    visc = jax.jit(model.viscous)
+    u_visc, eta, vinfo = visc(s, u, alpha, u_star, rho_face, geom, dt)
+    proj = jax.jit(model.project)
+    t_adv = _median_time(adv, (s, u, geom, dt), repeats, batch)
+    t_visc = _median_time(visc, (s, u, alpha, u_star, rho_face, geom, dt), repeats, batch)
+    t_proj = _median_time(proj, (s, alpha, u_visc, rho_face, geom, dt), repeats, batch)
+    n = model.grid.ncells
+    return {
+        "cells": list(cells), "ncells": n, "compile_s": compile_s, "step_s": t_step,
+        "cell_steps_per_s": n / t_step, "advect_s": t_adv, "viscous_s": t_visc, "pressure_s": t_proj,
+        "pressure_iterations": int(info.p_iter), "viscous_iterations": int(info.v_iter),
+        "dt_s": float(info.dt), "warm_steps": nsteps,
+    }
+
+
+def main(quick: bool = False, json_out: Path | None = None) -> list[dict]:
+    from rich.console import Console
+    from rich.table import Table
+
+    from . import examples_dir
+
+    case_path = examples_dir() / "dam_break.toml"
+    console = Console()
+    console.print(f"slidewave bench: dam break (0.4 x 0.2 m), JAX {jax.__version__} on "
+                  f"{jax.devices()[0].platform} ({platform.processor() or platform.machine()})")
+    rows = []
+    for cells in (QUICK if quick else RESOLUTIONS):
+        r = bench_case(cells, case_path)
+        rows.append(r)
+        console.print(f"  {cells[0]}x{cells[1]}: {r['cell_steps_per_s']:.3g} cell-steps/s")
+    t = Table(title="dam break, median per step")
+    for col in ("cells", "cell-steps/s", "step ms", "advect ms", "viscous ms", "pressure ms",
+                "CG it p/v", "compile s"):
+        t.add_column(col)
+    for r in rows:
+        t.add_row(f"{r['cells'][0]}x{r['cells'][1]}", f"{r['cell_steps_per_s']:.3g}", f"{1e3 * r['step_s']:.2f}",
+                  f"{1e3 * r['advect_s']:.2f}", f"{1e3 * r['viscous_s']:.2f}", f"{1e3 * r['pressure_s']:.2f}",
+                  f"{r['pressure_iterations']}/{r['viscous_iterations']}", f"{r['compile_s']:.1f}")
+    console.print(t)
+    if json_out is not None:
+        Path(json_out).write_text(json.dumps(rows, indent=2))
+    return rows
