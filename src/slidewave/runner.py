@@ -29,6 +29,7 @@ class SimulationError(Exception):
 # set-up
 # --------------------------------------------------------------------------------------
 SIDE_NAMES = ("x", "y", "z")
+RUNAWAY_CFL = 10.0
 
 
 def _sides(case) -> tuple:
@@ -247,9 +248,11 @@ def _check(info, prev: State, new: State, model: Model, step: int):
         raise SimulationError(f"t = {t:.6g} s, step {step}: non-finite values (NaN/inf) near {where}")
     rate = sum(float(jnp.max(jnp.abs(new.u[d]))) / g.dx[d] for d in range(g.ndim))
     cfl_after = rate * float(info.dt)
-    if cfl_after > 2.0:
+    # a single step may end above the target CFL (the next dt then shrinks); a runaway is a
+    # velocity that outruns the grid by an order of magnitude within one step
+    if cfl_after > RUNAWAY_CFL:
         d = int(np.argmax([float(jnp.max(jnp.abs(new.u[k]))) / g.dx[k] for k in range(g.ndim)]))
-        raise SimulationError(f"t = {t:.6g} s, step {step}: runaway CFL {cfl_after:.3g} (> 2) with "
+        raise SimulationError(f"t = {t:.6g} s, step {step}: runaway CFL {cfl_after:.3g} (> {RUNAWAY_CFL:g}) with "
                               f"|u| = {float(info.umax):.3g} m/s near {_where_max(new.u[d], g)}")
     if not bool(info.p_ok):
         raise SimulationError(f"t = {t:.6g} s, step {step}: pressure solver did not converge "

@@ -52,6 +52,21 @@ def _face_value(q, axis: int, flux, limiter: str, periodic_faces: bool = False):
     return jnp.where(flux > 0, up, dn)
 
 
+def _local_range(q, periodic):
+    """Min and max of q over each point and its 2*ndim neighbours (replicated at the ends)."""
+    lo, hi = q, q
+    n = q.ndim
+    for a in range(n):
+        if periodic[a]:
+            ext = jnp.concatenate([q[st.sl(n, a, slice(-2, -1))], q, q[st.sl(n, a, slice(1, 2))]], axis=a)
+        else:
+            ext = jnp.concatenate([q[st.sl(n, a, slice(0, 1))], q, q[st.sl(n, a, slice(-1, None))]], axis=a)
+        for sh in (slice(0, -2), slice(2, None)):
+            nb = ext[st.sl(n, a, sh)]
+            lo, hi = jnp.minimum(lo, nb), jnp.maximum(hi, nb)
+    return lo, hi
+
+
 def face_density(rho):
     """Arithmetic mean of the two cells beside each face (the adjacent cell on the boundary)."""
     out = []
@@ -98,6 +113,11 @@ def advect_momentum(grid: Grid, sides: Sides, u: tuple, rho_face: tuple, mass_fl
         mass = jnp.maximum(mass, rho_floor * V)
         ok = mask[d] > 0
         ud = jnp.where(ok, mom / jnp.where(ok, mass, 1.0), u[d])
+        # transport cannot create new extrema; where the interpolated staggered mass fluxes
+        # empty a control volume faster than its momentum (thin films, corners), clip to the
+        # local range of the old velocity instead of letting mom/mass spike
+        lo_b, hi_b = _local_range(u[d], periodic)
+        ud = jnp.clip(ud, lo_b, hi_b)
         rd = jnp.where(ok, mass / V, rho_face[d])
         if periodic[d]:
             ud, rd = st.sync_faces(ud, d), st.sync_faces(rd, d)
