@@ -201,12 +201,14 @@ def plot(run_dir: Annotated[Path, typer.Argument(help="A run's output folder.", 
 
 
 @app.command()
-def bench(quick: Annotated[bool, typer.Option("--quick", help="Small grids only (a minute or so).")] = False) -> None:
-    """Time the solver stages and whole steps on standard grids."""
+def bench(quick: Annotated[bool, typer.Option("--quick", help="Small grids only (a minute or so).")] = False,
+          json_out: Annotated[Optional[Path], typer.Option("--json", help="Also write the figures as JSON here.")] = None,
+          ) -> None:
+    """Time the solver stages and whole steps on standard grids (dam break at three resolutions)."""
     bench_mod = _optional("slidewave.bench")
     if bench_mod is None:
         raise _fail("slidewave.bench is not available in this installation", 1)
-    bench_mod.main(quick=quick)
+    bench_mod.main(quick=quick, json_out=json_out)
 
 
 if __name__ == "__main__":  # pragma: no cover
