@@ -1,0 +1,102 @@
+"""Whole runs through the runner: dam break (conservation, front vs experiment, 3D vs 2D),
+the viscous slump at convective-CFL steps, restart identity, failure handling."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from slidewave import examples_dir
+from slidewave.io.case import load_case
+from slidewave.runner import SimulationError, run_case
+
+A = 0.05715  # Martin & Moyce column width (m)
+MM = np.loadtxt(Path(__file__).parents[1] / "validation" / "data" / "martin_moyce_1952.csv",
+                delimiter=",", comments="#", skiprows=4)
+
+
+def _front(out):
+    d = np.loadtxt(out / "probes" / "front.csv", delimiter=",", skiprows=1)
+    return d[:, 0] * np.sqrt(2 * 9.81 / A), d[:, 1] / A
+
+
+@pytest.fixture(scope="module")
+def dam_break_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("db")
+    case = load_case(examples_dir() / "dam_break.toml", ["domain.cells=[64,24]", "time.end=0.25"])
+    summary = run_case(case, out, progress=False)
+    return out, summary
+
+
+def test_dam_break_conserves_each_component(dam_break_run):
+    out, s = dam_break_run
+    assert s["status"] == "completed"
+    for comp, v in s["volumes"].items():
+        assert abs(v["final"] - v["initial"]) / v["initial"] < 1e-10, comp
+    on_disk = json.loads((out / "summary.json").read_text())
+    for key in ("slidewave_version", "case", "cells", "steps", "sim_time_s", "wall_time_s", "compile_time_s",
+                "dt", "volumes", "probes"):
+        assert key in on_disk
+    assert (out / "fields.pvd").exists() and (out / "probes" / "front.csv").exists()
+
+
+def test_dam_break_front_runs_ahead_of_experiment_by_a_bounded_amount(dam_break_run):
+    """What the coarse run shows today: the front is 5-20 % ahead of Martin & Moyce (see
+    validation/dam_break.md); the 5 % target is the strict xfail below."""
+    out, _ = dam_break_run
+    T, Z = _front(out)
+    sel = MM[:, 0] < T.max()
+    err = np.interp(MM[sel, 0], T, Z) / MM[sel, 1] - 1
+    assert np.all(err > -0.05) and np.all(err < 0.25), err
+
+
+@pytest.mark.xfail(strict=True, reason="front 10-18 % ahead of Martin & Moyce at every resolution tried "
+                                       "(validation/dam_break.md); the 5 % target is not met yet")
+def test_dam_break_front_within_5_percent_of_experiment(dam_break_run):
+    out, _ = dam_break_run
+    T, Z = _front(out)
+    sel = (MM[:, 0] < T.max()) & (MM[:, 1] < 6.5)  # until the front reaches the wall at x = 7a
+    err = np.abs(np.interp(MM[sel, 0], T, Z) / MM[sel, 1] - 1)
+    assert err.max() < 0.05
+
+
+def test_restart_is_bitwise_identical(tmp_path):
+    base = ["domain.cells=[32,12]", "output.every=0.02"]
+    case_2t = load_case(examples_dir() / "dam_break.toml", base + ["time.end=0.08"])
+    case_t = load_case(examples_dir() / "dam_break.toml", base + ["time.end=0.04"])
+    run_case(case_2t, tmp_path / "straight", progress=False)
+    run_case(case_t, tmp_path / "restarted", progress=False)
+    run_case(case_2t, tmp_path / "restarted", restart=True, progress=False)
+    a = np.load(tmp_path / "straight" / "checkpoint.npz")
+    b = np.load(tmp_path / "restarted" / "checkpoint.npz")
+    for key in ("alpha", "p", "u0", "u1", "t", "step"):
+        assert np.array_equal(a[key], b[key]), key
+    fa = (tmp_path / "straight" / "probes" / "front.csv").read_text()
+    fb = (tmp_path / "restarted" / "probes" / "front.csv").read_text()
+    assert fa == fb
+
+
+def test_viscous_slump_stable_at_convective_cfl(tmp_path):
+    """nu = 1 m^2/s in air: dt from the convective CFL only, hundreds of times the explicit
+    viscous limit (summary viscous_cfl = dt / dt_explicit)."""
+    case = load_case(examples_dir() / "viscous_slump.toml", ["domain.cells=[64,24]", "time.end=0.2"])
+    s = run_case(case, tmp_path, progress=False)
+    assert s["status"] == "completed"
+    assert s["viscous_cfl"]["mean"] > 100
+    v = s["volumes"]["slide"]
+    assert abs(v["final"] - v["initial"]) / v["initial"] < 1e-10
+    # the block spreads: front beyond its initial 0.2 m, height below 0.1 m, but not by much
+    assert 0.2 < s["probes"]["runout"] < 0.3
+    assert 0.07 < s["probes"]["height"] < 0.1
+
+
+def test_failure_names_time_step_and_cause(tmp_path):
+    # an impossible solver budget: one CG iteration cannot reach 1e-12
+    case = load_case(examples_dir() / "dam_break.toml",
+                     ["domain.cells=[32,12]", "time.end=0.05", "solver.max_iter=1", "solver.tol=1e-12"])
+    with pytest.raises(SimulationError) as e:
+        run_case(case, tmp_path, progress=False)
+    msg = str(e.value)
+    assert "\n" not in msg and "t = " in msg and "step" in msg and "did not converge" in msg
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["status"] == "failed" and (tmp_path / "checkpoint.npz").exists()
