@@ -22,11 +22,11 @@ import numpy as np
 
 from ..grid.mac import Grid
 from ..numerics import stencil as st
-from ..numerics.boundary import Sides, pressure_dirichlet
+from ..numerics.boundary import Sides, periodic_axes, pressure_dirichlet
 from ..numerics.momentum import advect_momentum, face_density
 from ..numerics.pressure import PressureSolver, divergence, face_conductance, face_gradient, gradient_update
 from ..numerics.viscous import ViscousSolver, _volume
-from ..numerics.vof import advect_vof
+from ..numerics import vof_periodic
 
 
 class State(NamedTuple):
@@ -237,8 +237,9 @@ class Model:
         transported with it (kg/m^3).
         """
         g, phys = self.grid, self.phys
-        alpha, flux = advect_vof(s.alpha, u, dt, g, s.step, inflow=self.inflow_fractions(s.t),
-                                 open_frac=geom.open_frac, face_frac=geom.face_frac)
+        alpha, flux = vof_periodic.advect(s.alpha, u, dt, g, s.step, periodic_axes(self.sides),
+                                          inflow=self.inflow_fractions(s.t),
+                                          open_frac=geom.open_frac, face_frac=geom.face_frac)
         rho_c = jnp.asarray(phys.rho)
         mass_flux = tuple(
             geom.face_frac[d] * self.area[d]
