@@ -100,3 +100,25 @@ def test_failure_names_time_step_and_cause(tmp_path):
     assert "\n" not in msg and "t = " in msg and "step" in msg and "did not converge" in msg
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["status"] == "failed" and (tmp_path / "checkpoint.npz").exists()
+
+
+def test_3d_matches_2d_on_the_mid_plane(tmp_path):
+    """The dam break extruded in y between free-slip walls is the 2D flow: water fraction on the
+    mid plane and the front within 2 % of the 2D run; each component's volume to 1e-10."""
+    common = ["time.end=0.1", "output.every=0.05"]
+    c2 = load_case(examples_dir() / "dam_break.toml", common + ["domain.cells=[32,12]"])
+    c3 = load_case(examples_dir() / "dam_break.toml", common + [
+        "domain.lo=[0.0,0.0,0.0]", "domain.hi=[0.4,0.05,0.15]", "domain.cells=[32,4,12]",
+        "initial.regions.0.lo=[0.0,0.0,0.0]", "initial.regions.0.hi=[0.05715,0.05,0.1143]",
+        'boundaries.y_lo={type="free_slip"}', 'boundaries.y_hi={type="free_slip"}',
+        'boundaries.z_lo={type="no_slip"}', 'boundaries.z_hi={type="open"}',
+        "physics.gravity=[0.0,0.0,-9.81]", "probes.1.at=[0.025,0.005]"])
+    s2 = run_case(c2, tmp_path / "2d", progress=False)
+    s3 = run_case(c3, tmp_path / "3d", progress=False)
+    for comp, v in s3["volumes"].items():
+        assert abs(v["final"] - v["initial"]) / v["initial"] < 1e-10, comp
+    a2 = np.load(tmp_path / "2d" / "checkpoint.npz")["alpha"][0]
+    a3 = np.load(tmp_path / "3d" / "checkpoint.npz")["alpha"][0]
+    mid = a3[:, a3.shape[1] // 2, :]
+    assert np.abs(mid - a2).sum() / a2.sum() < 0.02
+    assert abs(s3["probes"]["front"] / s2["probes"]["front"] - 1) < 0.02

@@ -24,9 +24,15 @@ from ..grid.mac import Grid
 from ..numerics import stencil as st
 from ..numerics.boundary import Sides, periodic_axes, pressure_dirichlet
 from ..numerics.momentum import advect_momentum, face_density
-from ..numerics.pressure import PressureSolver, divergence, face_conductance, face_gradient, gradient_update
+from ..numerics.pressure import (PressureSolver, divergence, face_conductance, face_gradient, flux_scale,
+                                 gradient_update)
 from ..numerics.viscous import ViscousSolver, _volume
 from ..numerics import vof_periodic
+
+
+# absolute CG floor relative to the natural scale of each right-hand side (~1000 x machine eps):
+# only stops the solvers from chasing round-off when the data are already in balance
+ROUNDOFF_FLOOR = 1e-13
 
 
 class State(NamedTuple):
@@ -257,7 +263,14 @@ class Model:
         rhs = tuple(rho_face[d] * self.face_vol[d] * u_star[d] / dt
                     + self.face_vol[d] * (rho_face[d] * phys.gravity[d] - gradp[d]) for d in range(g.ndim))
         u_fixed = self.fixed_values(u, gradp, face_density(self.density(alpha)), dt)
-        u_visc, vinfo = self.vsolve.solve(rho_face, eta, dt, self.unknown_mask(geom), rhs, u_fixed, u_star)
+        # absolute floor: the residual is measured against the momentum and weight it balances,
+        # so a fluid at rest (rhs ~ round-off) does not chase round-off
+        mask = self.unknown_mask(geom)
+        scale = jnp.sqrt(sum(jnp.sum((m * rho_face[d] * self.face_vol[d] * (jnp.abs(u_star[d]) / dt
+                                                                           + abs(phys.gravity[d]))) ** 2)
+                             for d, m in enumerate(mask)))
+        u_visc, vinfo = self.vsolve.solve(rho_face, eta, dt, mask, rhs, u_fixed, u_star,
+                                          atol=ROUNDOFF_FLOOR * scale)
         return u_visc, eta, vinfo
 
     def project(self, s: State, alpha, u_visc, rho_face, geom: Geometry, dt):
@@ -268,7 +281,9 @@ class Model:
         rho_proj = tuple(jnp.where(mask[d] > 0, rho_face[d], rho_edge[d]) for d in range(g.ndim))
         T = face_conductance(g, self.sides, rho_proj, geom.face_frac, dt)
         b = -divergence(g, u_visc, geom.face_frac)
-        phi, pinfo = self.psolve.solve(T, geom.open_frac <= 0.0, b)
+        # floor near round-off of the fluxes themselves: a divergence-free u** needs no iterations
+        atol = ROUNDOFF_FLOOR * flux_scale(g, u_visc, geom.face_frac)
+        phi, pinfo = self.psolve.solve(T, geom.open_frac <= 0.0, b, atol=atol)
         u_new = gradient_update(g, self.sides, u_visc, phi, rho_proj, geom.face_frac, dt)
         return u_new, s.p + phi, pinfo
 

@@ -50,12 +50,14 @@ def pcg(apply_a: Callable, b, x0, precond: Callable, tol: float, max_iter: int, 
     def body(s):
         x, r, z_p, rz, _, k = s
         az = apply_a(z_p)
-        alpha = rz / tdot(z_p, az)
+        paz = tdot(z_p, az)
+        # guards: an exactly zero residual (b = 0, e.g. a flow already divergence-free) gives 0/0
+        alpha = jnp.where(paz != 0, rz / jnp.where(paz != 0, paz, 1.0), 0.0)
         x = taxpy(alpha, z_p, x)
         r = taxpy(-alpha, az, r)
         z = precond(r)
         rz_new = tdot(r, z)
-        beta = rz_new / rz
+        beta = jnp.where(rz != 0, rz_new / jnp.where(rz != 0, rz, 1.0), 0.0)
         p = taxpy(beta, z_p, z)
         return x, r, p, rz_new, tdot(r, r), k + 1
 

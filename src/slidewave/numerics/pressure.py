@@ -143,7 +143,7 @@ class PressureSolver:
             lv.append(_level(T, extra))
         return lv
 
-    def solve(self, T: tuple, solid, b, x0=None):
+    def solve(self, T: tuple, solid, b, x0=None, atol=0.0):
         lv = self.levels(T, solid)
         fluid = jnp.where(solid, 0.0, 1.0)
         if self.singular:  # closed box: remove the constant null space from the data
@@ -152,10 +152,20 @@ class PressureSolver:
         precond = lambda r: vcycle(self.ops, lv, coarse, r)
         apply = lambda x: self.ops.apply(lv[0], x)
         x0 = jnp.zeros_like(b) if x0 is None else x0
-        x, info = pcg(apply, b, x0, precond, self.tol, self.max_iter, atol=1e-300)
+        x, info = pcg(apply, b, x0, precond, self.tol, self.max_iter, atol=jnp.maximum(atol, 1e-300))
         if self.singular:
             x = x - fluid * jnp.sum(x * fluid) / jnp.sum(fluid)
         return x, info
+
+
+def flux_scale(grid: Grid, u: tuple, aperture: tuple):
+    """2-norm over cells of sum_f |a S u|: the scale against which a divergence is small (m^3/s)."""
+    out = 0.0
+    for d in range(grid.ndim):
+        f = jnp.abs(aperture[d] * jnp.asarray(grid.face_area(d)) * u[d])
+        n = f.ndim
+        out = out + f[st.sl(n, d, slice(1, None))] + f[st.sl(n, d, slice(None, -1))]
+    return jnp.sqrt(jnp.sum(out * out))
 
 
 def divergence(grid: Grid, u: tuple, aperture: tuple):

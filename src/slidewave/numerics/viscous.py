@@ -283,7 +283,7 @@ class ViscousSolver:
                 M = Mc
         return out
 
-    def solve(self, rho_face: tuple, eta, dt, mask: tuple, rhs: tuple, u_fixed: tuple, x0: tuple):
+    def solve(self, rho_face: tuple, eta, dt, mask: tuple, rhs: tuple, u_fixed: tuple, x0: tuple, atol=0.0):
         """Solve A u = rhs on the unknown faces, u = u_fixed on the fixed ones.
 
         rhs is the integrated right-hand side (N: rho V u*/dt + body forces V).
@@ -300,6 +300,7 @@ class ViscousSolver:
         coarse = dense_factor(op.apply, lv[-1], zeros)
         precond = lambda r: vcycle(self.ops, lv, coarse, r)
         x0 = tuple(m * x for m, x in zip(mask, x0))
-        x, info = pcg(lambda v: op.apply(lv[0], v), b, x0, precond, self.tol, self.max_iter, atol=1e-300)
+        x, info = pcg(lambda v: op.apply(lv[0], v), b, x0, precond, self.tol, self.max_iter,
+                      atol=jnp.maximum(atol, 1e-300))
         u = op.sync(tuple(m * xi + f for m, xi, f in zip(mask, x, fixed)))
         return u, info
