@@ -1,0 +1,293 @@
+"""Geometric (PLIC) volume-of-fluid transport: direction-split, bounded, volume-conserving.
+
+Scheme (Weymouth & Yue 2010, J. Comput. Phys. 229, 2853), one 1-D sweep per axis, the sweep
+order alternating with the step parity (x, y[, z] on even steps, reversed on odd ones):
+
+    c* = c - (A F_hi - A F_lo) / V + c_c dt (A u_hi - A u_lo) / V,
+
+with F the volume of the component crossing a face during dt per unit face area (geometric, from
+the PLIC interface reconstructed at the start of each sweep, see ``plic``), A the face areas, V
+the cell volumes, and c_c = 1 where c^n > 1/2 (else 0) frozen for the whole step. Each face
+flux enters the two cells it separates with opposite signs, and the c_c terms add up to
+c_c times the full discrete divergence over the step, so with a discretely divergence-free
+velocity sum(c V) is conserved to round-off; 0 <= c <= 1 holds exactly when, in each sweep and
+cell, dt * (inflow through its two faces) / V <= 1/2 and dt * (outflow) / V <= 1/2 (see
+:func:`vof_cfl`; per-face |u| dt / dx <= 1/4 is always enough, <= 1/2 where the 1-D flow
+through a cell does not converge from both sides).
+
+Geometry
+--------
+- Normals: mixed Youngs-centred (MYC, default) or Youngs (``method="youngs"``), in cell-index
+  coordinates, with zero-gradient (replicated) values outside the domain; see
+  ``plic.interface_normal``.
+- Planar 2D and 3D: the flux through a face is u dt times the filled fraction of the strip of
+  width |u| dt next to the face in the upwind cell (``plic.box_volume`` of that strip), exact
+  (u dt or 0) for full and empty donors. Each face is evaluated once, from its donor cell.
+- Axisymmetric (r, z): c is the r-weighted fraction (per-radian volume r dr dz); the plane is
+  placed so that its r-weighted volume is c (``plic.axi_alpha``), and the flux is the r-weighted
+  fluid volume of the donor strip whose r-weighted volume is exactly A |u| dt (for the r-faces
+  the strip width solves r_f w -/+ w^2/2 = r_f |u| dt), per unit face area. A full strip thus
+  carries exactly u dt and strips are true parts of the cell, so the conservation and
+  boundedness statements above hold unchanged with the r-weighted A and V (a planar strip
+  fraction with r-weighted A and V, as in some codes, overshoots by O(dt dr / r) in
+  radial flow). Radial flow u_r ~ 1/r moves vertical interfaces exactly.
+
+Several components
+------------------
+``alpha`` has a leading component axis; each component is reconstructed and advected on its own
+against "the rest" (all others and the background together), with the same velocity. Each
+component's volume is conserved to round-off and each stays in [0, 1]. Where two advected
+components share cells, their two independent interfaces are not made consistent: where they
+share a straight contact and no background is present, the two reconstructions are
+complementary and the sum stays 1; at triple points (component / component / background, e.g.
+the corners of a slide block resting on water) the strips of both can overlap or leave a gap,
+and the sum exceeds 1 (or falls below) in the few cells around that point. Measured (block on
+a water layer, half a revolution at 64^2, tests/test_vof.py): max(sum - 1) = 0.27 in 6 cells
+with sum - 1 > 0.01, excess volume 7e-4 of the components' volume. Nothing is clipped or
+renormalised here (that would break each component's conservation); callers that need the
+background fraction should use max(0, 1 - sum(alpha)) or renormalise for the material
+properties only.
+
+Round-off clipping
+------------------
+After the step, values within ``clip_tol`` (default 1e-14) outside [0, 1] are set to the bound;
+this changes a component's volume by at most clip_tol * V per clipped cell (round-off level;
+the raw excursions measured over a Zalesak revolution are -6e-17 and 1 + 2.2e-16). Larger
+excursions (CFL violated, inconsistent cut-cell data) are left in place, visible.
+
+Performance (XLA:CPU)
+---------------------
+All work is elementwise or a 3x3(x3) stencil; per sweep the normal and the plane offset are
+stored once (``plic.materialize``: XLA would otherwise recompute them inside every consumer),
+then each face evaluates its donor strip in one fused loop. Transcendental calls are avoided
+(``plic._cbrt``). Measured on the shared 2-core development machine: see
+``benchmarks/bench_vof.py``.
+
+Cut cells
+---------
+``open_frac`` (open volume fraction per cell) scales V, ``face_frac`` (open aperture per face)
+scales A. Cells with ``open_frac <= OPEN_MIN`` are closed: their faces carry nothing and their
+alpha is returned as 0. The geometry inside a cut cell is that of a full cell holding the fluid
+fraction c of its open part (the solid is not cut out of the PLIC polygon); small cut cells
+tighten the CFL condition above through V.
+"""
+from __future__ import annotations
+
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..grid.mac import Grid
+from . import plic
+
+CLIP_TOL = 1e-14
+OPEN_MIN = 1e-12
+
+
+_materialize = plic.materialize
+
+
+def _sl(nd, axis, s):
+    idx = [slice(None)] * nd
+    idx[axis] = s
+    return tuple(idx)
+
+
+def _lo_hi(x, axis):
+    """Values at the low and high end of a face array along ``axis`` (kept as length-1 axes)."""
+    nd = x.ndim
+    return x[_sl(nd, axis, slice(0, 1))], x[_sl(nd, axis, slice(-1, None))]
+
+
+def _cells_lo_hi(x, axis):
+    """(face array) -> the values on the low face and on the high face of every cell."""
+    nd = x.ndim
+    return x[_sl(nd, axis, slice(None, -1))], x[_sl(nd, axis, slice(1, None))]
+
+
+# --------------------------------------------------------------------------------------------
+# face fluxes from the upwind (donor) cell's reconstruction
+# --------------------------------------------------------------------------------------------
+def _donor(x, ax, up):
+    """Face-shaped value of the cell field x (with axis ax) taken from the upwind cell; zero
+    outside the domain."""
+    w = [(0, 0)] * x.ndim
+    w[ax] = (1, 1)
+    p = jnp.pad(x, w)
+    nd = x.ndim
+    return jnp.where(up, p[_sl(nd, ax, slice(None, -1))], p[_sl(nd, ax, slice(1, None))])
+
+
+def _flux_planar(n, A, cr, ud, dt, h, ax, d):
+    """Volume per unit area crossing each face along d: u dt times the filled fraction of the
+    strip of width |u| dt next to the face in the donor cell ([1 - s, 1] if u > 0, [0, s] if not).
+    A is the reflected plane offset (plic._alpha) of each cell."""
+    up = ud > 0.0
+    s = jnp.abs(ud) * (dt / h)
+    nd_ = [_donor(x, ax, up) for x in n]
+    Ad = _donor(A, ax, up)
+    cd = _donor(cr, ax, up)
+    M = [jnp.abs(x) * s if k == d else jnp.abs(x) for k, x in enumerate(nd_)]
+    q = jnp.where(up, jnp.maximum(nd_[d], 0.0), jnp.maximum(-nd_[d], 0.0))
+    f = plic._frac(M, Ad - q * (1.0 - s))
+    f = jnp.where(cd >= 1.0, 1.0, jnp.where(cd <= 0.0, 0.0, f))
+    return ud * dt * f
+
+
+def _flux_axi(n, a, cr, ud, dt, grid: Grid, ax, d, rho0):
+    """Axisymmetric version: the r-weighted fluid volume of the donor strip whose r-weighted
+    volume is A_face |u| dt, per unit (r-weighted) face area. a: unreflected plane offsets."""
+    up = ud > 0.0
+    h = grid.dx[d]
+    s = jnp.abs(ud) * (dt / h)
+    n0, n1 = (_donor(x, ax, up) for x in n)
+    ad = _donor(a, ax, up)
+    cd = _donor(cr, ax, up)
+    if d == 0:
+        rho_f = (grid.lo[0] / grid.dx[0] + np.arange(grid.shape[0] + 1, dtype=float)).reshape(1, -1, 1)
+        sgn = jnp.where(up, -1.0, 1.0)
+        den = rho_f + jnp.sqrt(jnp.maximum(rho_f * rho_f + sgn * 2.0 * rho_f * s, 0.0))
+        w = jnp.clip(2.0 * rho_f * s / jnp.where(den > 0.0, den, 1.0), 0.0, 1.0)
+        lo = jnp.where(up, 1.0 - w, 0.0)
+        area, mom = plic.area_moment((n0, n1), ad - n0 * lo, (w, 1.0))
+        rvol = (rho_f - jnp.where(up, w, 0.0)) * area + mom
+        pos = rho_f > 0.0
+        mag = jnp.where(pos, h * rvol / np.where(rho_f > 0.0, rho_f, 1.0), 0.0)
+    else:
+        lo = jnp.where(up, 1.0 - s, 0.0)
+        area, mom = plic.area_moment((n0, n1), ad - n1 * lo, (1.0, s))
+        mag = h * (rho0 * area + mom) / (rho0 + 0.5)
+    f = jnp.where(up, mag, -mag)
+    return jnp.where(cd >= 1.0, ud * dt, jnp.where(cd <= 0.0, 0.0, f))
+
+
+# --------------------------------------------------------------------------------------------
+# geometry (face areas, inverse volumes, closed cells)
+# --------------------------------------------------------------------------------------------
+def _geometry(grid: Grid, open_frac, face_frac):
+    ndim = grid.ndim
+    V = grid.cell_volume
+    areas = [grid.face_area(d) for d in range(ndim)]
+    if open_frac is None and face_frac is None:
+        return areas, 1.0 / V, None
+    of = jnp.ones(grid.shape) if open_frac is None else jnp.asarray(open_frac, jnp.float64)
+    is_open = of > OPEN_MIN
+    inv_v = jnp.where(is_open, 1.0 / (V * jnp.where(is_open, of, 1.0)), 0.0)
+    op = is_open.astype(jnp.float64)
+    A = []
+    for d in range(ndim):
+        ff = jnp.ones(grid.face_shape(d)) if face_frac is None else jnp.asarray(face_frac[d], jnp.float64)
+        first, last = _lo_hi(op, d)
+        left = jnp.concatenate([first, op], axis=d)
+        right = jnp.concatenate([op, last], axis=d)
+        A.append(areas[d] * ff * left * right)
+    return A, inv_v, is_open
+
+
+def vof_cfl(u, dt, grid: Grid, open_frac=None, face_frac=None):
+    """Largest per-sweep volume CFL number: max over axes and cells of
+    dt * max(inflow, outflow through the cell's two faces along that axis) / V.
+    :func:`advect_vof` keeps every component in [0, 1] when this is <= 1/2."""
+    A, inv_v, _ = _geometry(grid, open_frac, face_frac)
+    worst = 0.0
+    for d in range(grid.ndim):
+        q = A[d] * u[d]
+        q_lo, q_hi = _cells_lo_hi(q, d)
+        inflow = jnp.maximum(q_lo, 0.0) + jnp.maximum(-q_hi, 0.0)
+        outflow = jnp.maximum(q_hi, 0.0) + jnp.maximum(-q_lo, 0.0)
+        worst = jnp.maximum(worst, jnp.max(dt * jnp.maximum(inflow, outflow) * inv_v))
+    return worst
+
+
+# --------------------------------------------------------------------------------------------
+# one sweep
+# --------------------------------------------------------------------------------------------
+def _sweep(c, cc, d, u, dt, grid: Grid, A, inv_v, inflow, method, live):
+    ndim = grid.ndim
+    ax = d + 1  # component axis first
+    ud = u[d][None]
+    cr = jnp.clip(c, 0.0, 1.0)
+    # materialise the normal once (otherwise XLA recomputes the stencil in every consumer)
+    n = _materialize(plic._normal_raw(cr, ndim, method, live), live)
+    if grid.axisymmetric:
+        rho0 = (grid.lo[0] / grid.dx[0] + np.arange(grid.shape[0], dtype=float)).reshape(1, -1, 1)
+        a = _materialize(plic.axi_alpha(n, cr, rho0), live)
+        flux = _flux_axi(n, a, cr, ud, dt, grid, ax, d, rho0)
+    else:
+        M, _ = plic._reflect(n, (1.0,) * ndim)
+        a = _materialize(plic._alpha(M, cr), live)
+        flux = _flux_planar(n, a, cr, ud, dt, grid.dx[d], ax, d)
+
+    nd = c.ndim
+    if inflow is not None and inflow[d] is not None:
+        in_lo, in_hi = inflow[d]
+        ub_lo, ub_hi = _lo_hi(ud, ax)
+        if in_lo is not None:
+            add = jnp.maximum(ub_lo, 0.0) * dt * jnp.expand_dims(jnp.asarray(in_lo, jnp.float64), ax)
+            flux = flux.at[_sl(nd, ax, slice(0, 1))].add(add)
+        if in_hi is not None:
+            add = jnp.minimum(ub_hi, 0.0) * dt * jnp.expand_dims(jnp.asarray(in_hi, jnp.float64), ax)
+            flux = flux.at[_sl(nd, ax, slice(-1, None))].add(add)
+
+    Ad = A[d] if isinstance(A[d], np.ndarray) else A[d][None]
+    vol = Ad * flux
+    q = Ad * ud * dt
+    vol_lo, vol_hi = _cells_lo_hi(vol, ax)
+    q_lo, q_hi = _cells_lo_hi(q, ax)
+    c_new = c - inv_v * ((vol_hi - vol_lo) - cc * (q_hi - q_lo))
+    if not isinstance(A[d], np.ndarray):
+        flux = jnp.where(Ad > 0.0, flux, 0.0)
+    return c_new, flux
+
+
+@partial(jax.jit, static_argnames=("grid", "method", "clip_tol"))
+def advect_vof(alpha, u, dt, grid: Grid, step, inflow=None, open_frac=None, face_frac=None, *,
+               method="myc", clip_tol=CLIP_TOL):
+    """Advance the advected components' volume fractions by one time step.
+
+    alpha: (m, *grid.shape) volume fractions of the m advected components (fraction of the
+        cell's open volume; r-weighted in axisymmetric mode); the background is 1 - sum.
+    u: tuple of ndim face-velocity arrays, ``u[d].shape == grid.face_shape(d)`` (m/s), zero on
+        wall and solid faces; discretely divergence-free for exact conservation.
+    dt: time step (s), may be traced. grid: static Grid.
+    step: int or traced int; even: sweeps x, y[, z], odd: reversed.
+    inflow: optional tuple over axes of (lo, hi) (either may be None) arrays of shape
+        (m, *face-slice) (grid.shape without axis d): fraction of each component carried in
+        through that boundary where the face velocity points into the domain (default 0).
+    open_frac / face_frac: optional cut-cell fractions (shape grid.shape / tuple of
+        face_shape(d)); default all ones.
+    method: interface normal, "myc" (mixed Youngs-centred, default) or "youngs".
+    clip_tol: excursions outside [0, 1] up to this size are set to the bound (round-off).
+
+    Returns (alpha_new, flux): flux[d] of shape (m, *grid.face_shape(d)) is the volume of each
+    component that crossed each face during dt per unit (open) face area (m), signed along +d;
+    the volume is flux * A * face_frac, the background's flux is u[d] * dt - flux[d].sum(0).
+    """
+    alpha = jnp.asarray(alpha, jnp.float64)
+    if alpha.ndim != grid.ndim + 1 or tuple(alpha.shape[1:]) != tuple(grid.shape):
+        raise ValueError(f"alpha must have shape (m, *{grid.shape}), got {alpha.shape}")
+    if len(u) != grid.ndim or any(tuple(jnp.shape(u[d])) != grid.face_shape(d) for d in range(grid.ndim)):
+        raise ValueError("u must hold ndim face arrays with u[d].shape == grid.face_shape(d)")
+    dt = jnp.asarray(dt, jnp.float64)
+    u = tuple(jnp.asarray(x, jnp.float64) for x in u)
+    A, inv_v, is_open = _geometry(grid, open_frac, face_frac)
+    if is_open is not None:
+        alpha = jnp.where(is_open[None], alpha, 0.0)
+        inv_v = inv_v[None]
+    cc = (alpha > 0.5).astype(jnp.float64)
+    live = jnp.isfinite(dt)  # traced, always true (see _materialize)
+
+    def run(order):
+        c = alpha
+        fluxes = [None] * grid.ndim
+        for d in order:
+            c, fluxes[d] = _sweep(c, cc, d, u, dt, grid, A, inv_v, inflow, method, live)
+        return c, tuple(fluxes)
+
+    fwd = tuple(range(grid.ndim))
+    c, fluxes = jax.lax.cond(jnp.asarray(step) % 2 == 0, lambda: run(fwd), lambda: run(fwd[::-1]))
+    c = jnp.where((c < 0.0) & (c > -clip_tol), 0.0, c)
+    c = jnp.where((c > 1.0) & (c < 1.0 + clip_tol), 1.0, c)
+    return c, fluxes
