@@ -4,7 +4,7 @@ Along each periodic axis the fields are extended by ``GHOST`` wrapped cells on b
 the ordinary (walled) transport runs on the extended grid; the interior is cut out again. A
 direction-split step needs the donor strip and the 3-point normal stencil to be right for every
 interior cell in each of its ndim sweeps, and errors from the extended grid's closed ends
-travel one cell per sweep, so ndim ghost layers suffice; the two seam faces see identical data
+reach two cells per sweep (donor cell plus its normal stencil), so 4 layers cover 3D; the two seam faces see identical data
 and get identical fluxes, so volume is conserved to round-off as without periodicity.
 """
 from __future__ import annotations
@@ -15,7 +15,7 @@ from ..grid.mac import Grid
 from . import stencil as st
 from .vof import advect_vof
 
-GHOST = 3
+GHOST = 4  # one sweep reaches two cells (donor + 3-point normal stencil); ndim + 1 layers for 3D
 
 
 def _wrap_cells(x, axis: int, g: int):
