@@ -172,3 +172,36 @@ def test_taylor_green_decay_second_order():
         errs.append(err)
     order = np.log2(errs[0] / errs[1])
     assert order > 1.8, (errs, order)
+
+
+def test_water_at_rest_over_a_30_degree_ramp_cut_cells():
+    """Embedded 30 degree ramp (cut cells, no staircase): still water stays still."""
+    ramp = [[0.0, 0.0], [0.8, 0.0], [0.8, 0.8 * np.tan(np.radians(30.0))]]
+    case = make_case(
+        initial={"background": "air", "regions": [{"component": "water", "shape": "below", "level": 0.3}]},
+        solids=[{"shape": "polygon", "points": ramp}],
+        boundaries={"y_hi": {"type": "open"}},
+        time={"end": 0.2, "dt_max": 0.02, "dt_init": 0.02},
+    )
+    model, geom, s, infos = simulate(case)
+    ff = np.asarray(geom.face_frac[0])
+    assert ((ff > 0) & (ff < 1)).sum() > 10  # cut faces along the ramp, not a staircase
+    umax = max(float(np.abs(np.asarray(x)).max()) for x in s.u)
+    assert umax < 1e-6
+    v0, v1 = np.asarray(model.volumes(model.initial_state(s.alpha).alpha, geom)), np.asarray(model.volumes(s.alpha, geom))
+    assert abs(v1[1] - v0[1]) / v0[1] < 1e-12
+
+
+def test_inlet_delivers_its_volume():
+    """Water enters through part of the left wall at 0.5 m/s for 0.1 s over 0.1 m: 0.005 m^2."""
+    case = make_case(
+        boundaries={"x_lo": {"type": "inlet", "component": "water", "velocity": 0.5, "t_start": 0.0,
+                             "t_end": 0.1, "range": [0.0, 0.1]},
+                    "y_hi": {"type": "open"}},
+        time={"end": 0.15, "dt_max": 0.005, "dt_init": 0.005},
+    )
+    model, geom, s, infos = simulate(case)
+    v = np.asarray(model.volumes(s.alpha, geom))
+    # the inlet opens for whole steps only: 0.1 s is 20 steps of 5 ms exactly (dt stays 5 ms: CFL)
+    assert all(abs(float(i.dt) - 0.005) < 1e-15 for i in infos)
+    assert abs(v[1] - 0.5 * 0.1 * 0.1) / (0.5 * 0.1 * 0.1) < 1e-9

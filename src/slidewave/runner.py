@@ -140,6 +140,7 @@ def build(case):
     alpha = frac[1:] / np.where(np.asarray(geom.open_frac) > 0, np.asarray(geom.open_frac), 1.0)[None]
     u = [np.asarray(x) * np.asarray(geom.face_frac[d] > 0) for d, x in enumerate(u)]
     state = model.initial_state(jnp.asarray(alpha), tuple(jnp.asarray(x) for x in u))
+    state = state._replace(u=jax.jit(model.initial_velocity)(state, geom))
     state = state._replace(p=jax.jit(model.initial_pressure)(state, geom))
     return model, geom, state, components
 
@@ -416,5 +417,5 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
     if status == "failed":
         raise SimulationError(error)
     if status == "interrupted":
-        raise KeyboardInterrupt
+        raise SimulationError(f"{error}; checkpoint written to {ckpt_path}, continue with --restart")
     return summary

@@ -129,16 +129,20 @@ class Model:
         return m
 
     def _inlet_mask(self, inlet: Inlet) -> np.ndarray:
-        """Mask over the boundary face layer (face_shape with the normal axis removed)."""
+        """Open fraction of each boundary face of the inlet side (face_shape without the normal
+        axis): faces cut by the ends of ``range`` get the covered fraction, so the inflow is
+        speed x range exactly, not rounded to whole cells."""
         g = self.grid
         shp = [n for k, n in enumerate(g.shape) if k != inlet.axis]
         m = np.ones(shp)
         if inlet.range is not None:
             tang = [k for k in range(g.ndim) if k != inlet.axis]
             a = tang.index(inlet.tangent)
-            x = g.centers(inlet.tangent)
-            sel = (x >= inlet.range[0]) & (x <= inlet.range[1])
-            m = m * sel.reshape([-1 if k == a else 1 for k in range(len(shp))])
+            x0 = g.nodes(inlet.tangent)
+            lo = np.maximum(x0[:-1], inlet.range[0])
+            hi = np.minimum(x0[1:], inlet.range[1])
+            frac = np.clip((hi - lo) / g.dx[inlet.tangent], 0.0, 1.0)
+            m = m * frac.reshape([-1 if k == a else 1 for k in range(len(shp))])
         return m
 
     def unknown_mask(self, geom: Geometry) -> tuple:
@@ -170,7 +174,7 @@ class Model:
             sign = 1.0 if inlet.side == 0 else -1.0
             idx = 0 if inlet.side == 0 else -1
             layer = u[d][st.sl(self.grid.ndim, d, idx)]
-            val = jnp.where(on, sign * inlet.speed * jnp.asarray(m), layer)
+            val = jnp.where(on, sign * inlet.speed * jnp.asarray(m), 0.0)  # closed: a wall again
             u[d] = u[d].at[st.sl(self.grid.ndim, d, idx)].set(jnp.where(jnp.asarray(m) > 0, val, layer))
         return tuple(u)
 
@@ -185,7 +189,7 @@ class Model:
                 if inlet.axis == d and inlet.component >= 0:
                     on = (t >= inlet.t_start) & (t < inlet.t_end)
                     pair[inlet.side] = pair[inlet.side].at[inlet.component].set(
-                        jnp.where(on, jnp.asarray(mask), pair[inlet.side][inlet.component]))
+                        jnp.where(on & (jnp.asarray(mask) > 0), 1.0, pair[inlet.side][inlet.component]))
             out.append(tuple(pair))
         return tuple(out)
 
@@ -224,9 +228,11 @@ class Model:
         """Advance one step, landing on ``t_stop`` (next output or end time) if it is near."""
         dt, dt_target = self.choose_dt(s, t_stop)
         t_new = jnp.where(jnp.abs(s.t + dt - t_stop) <= 1e-12 * jnp.maximum(1.0, t_stop), t_stop, s.t + dt)
-        u = self.apply_inlets(s.u, s.t)
+        # s.u is divergence-free with the inlets as they are at s.t (set by the last projection),
+        # which the VOF step needs: its volume compensation assumes div u = 0
+        u = s.u
         alpha, u_star, rho_face = self.advect(s, u, geom, dt)
-        u_visc, eta, vinfo = self.viscous(s, u, alpha, u_star, rho_face, geom, dt)
+        u_visc, eta, vinfo = self.viscous(s, self.apply_inlets(u, t_new), alpha, u_star, rho_face, geom, dt)
         u_new, p_new, pinfo = self.project(s, alpha, u_visc, rho_face, geom, dt)
 
         conv, visc = self.cfl_numbers(u, self.density(alpha), eta, dt)
@@ -316,6 +322,14 @@ class Model:
         if p is None:
             p = jnp.zeros(g.shape)
         return State(jnp.asarray(0.0), jnp.asarray(0), jnp.asarray(self.num.dt_init), tuple(u), p, jnp.asarray(alpha))
+
+    def initial_velocity(self, s: State, geom: Geometry):
+        """The initial velocity with the inlets of t = 0 applied, made divergence-free."""
+        u = self.apply_inlets(s.u, s.t)
+        rho_f = face_density(self.density(s.alpha))
+        T = face_conductance(self.grid, self.sides, rho_f, geom.face_frac, 1.0)
+        phi, _ = self.psolve.solve(T, geom.open_frac <= 0.0, -divergence(self.grid, u, geom.face_frac))
+        return gradient_update(self.grid, self.sides, u, phi, rho_f, geom.face_frac, 1.0)
 
     def initial_pressure(self, s: State, geom: Geometry):
         """Pressure in balance with gravity for the initial densities (Pa).

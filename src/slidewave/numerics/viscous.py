@@ -209,7 +209,7 @@ class ViscousSolver:
     def face_volume(self, d: int, level: int = 0) -> np.ndarray:
         return _volume(self.grids[level], (d,))
 
-    def _make(self, g: Grid, M, Kc, eta, mask, cmask) -> VLevel:
+    def _make(self, g: Grid, M, Kc, eta, mask, cmask, probe: bool = True) -> VLevel:
         nd = g.ndim
         if g.axisymmetric:
             Kh = Kc / jnp.asarray(g.centers(0).reshape(-1, 1) ** 2)
@@ -220,7 +220,7 @@ class ViscousSolver:
         inv_h = tuple(1.0 / h for h in g.dx)
         ones = tuple(jnp.ones(g.face_shape(d)) for d in range(nd))
         c = VLevel(tuple(M), Kc, Kh, Ke, tuple(mask), ones, red, inv_h, cmask)
-        return c._replace(diag=self._diag(c))
+        return c._replace(diag=self._diag(c)) if probe else c
 
     def _diag(self, c: VLevel):
         """Exact diagonal by probing with 2^ndim interleaved unit patterns per component.
@@ -283,24 +283,49 @@ class ViscousSolver:
                 M = Mc
         return out
 
+    def stiffness(self, rho_face: tuple, eta, dt):
+        """max over faces of dt (eta_f / rho_f) sum_e 2 / h_e^2: viscous over mass diagonal."""
+        from .momentum import face_density
+
+        eta_f = face_density(eta)
+        lap = sum(2.0 / h ** 2 for h in self.grid.dx)
+        return dt * lap * jnp.max(jnp.asarray([jnp.max(e / r) for e, r in zip(eta_f, rho_face)]))
+
     def solve(self, rho_face: tuple, eta, dt, mask: tuple, rhs: tuple, u_fixed: tuple, x0: tuple, atol=0.0):
         """Solve A u = rhs on the unknown faces, u = u_fixed on the fixed ones.
 
         rhs is the integrated right-hand side (N: rho V u*/dt + body forces V).
         Returns (u, SolveInfo).
         """
-        lv = self.levels(rho_face, eta, dt, mask)
         op = self.op
+        g, nd = self.grid, self.grid.ndim
+        M0 = tuple(rho_face[d] * jnp.asarray(_volume(g, (d,))) / dt for d in range(nd))
+        Kc0 = 2.0 * eta * jnp.asarray(_volume(g, ()))
+        ones = tuple(jnp.ones(g.face_shape(d)) for d in range(nd))
+        fine = self._make(g, M0, Kc0, eta, mask, ones, probe=False)
         fixed = tuple((1.0 - m) * uf for m, uf in zip(mask, u_fixed))
         # a periodic axis' last face is not a boundary value: the first face's unknown sets it
         fixed = tuple(x.at[st.sl(x.ndim, d, -1)].set(0.0) if op.periodic[d] else x for d, x in enumerate(fixed))
-        a_fix = op.fold(op.apply_raw(lv[0], fixed))
+        a_fix = op.fold(op.apply_raw(fine, fixed))
         b = tuple(m * (r - af) for m, r, af in zip(mask, op.fold(rhs), a_fix))
-        zeros = tuple(jnp.zeros_like(m) for m in lv[-1].mask)
-        coarse = dense_factor(op.apply, lv[-1], zeros)
-        precond = lambda r: vcycle(self.ops, lv, coarse, r)
         x0 = tuple(m * x for m, x in zip(mask, x0))
-        x, info = pcg(lambda v: op.apply(lv[0], v), b, x0, precond, self.tol, self.max_iter,
-                      atol=jnp.maximum(atol, 1e-300))
+        atol = jnp.maximum(atol, 1e-300)
+        apply = lambda v: op.apply(fine, v)
+
+        def multigrid(_):
+            lv = self.levels(rho_face, eta, dt, mask)
+            zeros = tuple(jnp.zeros_like(m) for m in lv[-1].mask)
+            coarse = dense_factor(op.apply, lv[-1], zeros)
+            return pcg(apply, b, x0, lambda r: vcycle(self.ops, lv, coarse, r), self.tol, self.max_iter, atol=atol)
+
+        def mass_jacobi(_):
+            inv = tuple(jnp.where(m > 0, 1.0 / jnp.where(m > 0, mm, 1.0), 1.0) for m, mm in zip(mask, op.fold(M0)))
+            return pcg(apply, b, x0, lambda r: tuple(i * x for i, x in zip(inv, r)), self.tol, self.max_iter, atol=atol)
+
+        # where the viscous part is a small correction to the mass matrix (water and air at
+        # convective time steps) CG with the mass diagonal converges in a few iterations and
+        # skips the multigrid set-up; stiff (slide) steps take the multigrid path
+        stiff = self.stiffness(rho_face, eta, dt)
+        x, info = jax.lax.cond(stiff < 0.5, mass_jacobi, multigrid, None)
         u = op.sync(tuple(m * xi + f for m, xi, f in zip(mask, x, fixed)))
         return u, info
