@@ -68,15 +68,16 @@ def _materials(case, components):
         rho.append(float(m.density))
         spec = dict(m.viscosity)
         model = make_viscosity(spec)
-        if not model.is_newtonian:
-            raise SimulationError(
-                f"materials.{name}.viscosity: model {spec.get('model')!r} is not yet coupled to the solver "
-                "(granular rheologies in the solver are issue 4); use model = \"newtonian\"")
-        if "mu" in spec:
-            mu.append(float(spec["mu"]))
+        if model.is_newtonian:
+            mu.append(float(spec["mu"]) if "mu" in spec else float(spec["nu"]) * float(m.density))
+            models.append(None)
         else:
-            mu.append(float(spec["nu"]) * float(m.density))
-        models.append(None)
+            if case.physics.effective_pressure != "total":
+                raise SimulationError(
+                    "physics.effective_pressure: \"total_minus_hydrostatic\" (II.35-36) is not implemented yet; "
+                    "use \"total\" (II.34)")
+            mu.append(float(model.nu_max) * float(m.density))  # only used where u is unknown
+            models.append(model)
     return tuple(rho), tuple(mu), tuple(models)
 
 

@@ -23,6 +23,7 @@ import numpy as np
 from ..grid.mac import Grid
 from ..numerics import stencil as st
 from ..numerics.boundary import Sides, periodic_axes, pressure_dirichlet
+from ..numerics.kinematics import velocity_gradient
 from ..numerics.momentum import advect_momentum, face_density
 from ..numerics.pressure import (PressureSolver, divergence, face_conductance, face_gradient, flux_scale,
                                  gradient_update)
@@ -160,10 +161,27 @@ class Model:
         return rho[0] + jnp.tensordot(rho[1:] - rho[0], alpha, axes=1)
 
     def viscosity(self, alpha, u=None, p=None):
-        """Mixture dynamic viscosity (Pa s), I.37."""
+        """Mixture dynamic viscosity eta = sum_i alpha_i eta_i (Pa s), I.37.
+
+        Newtonian components contribute their constant mu; granular ones (``viscosity_models``)
+        rho_i nu_i(D, p_s) from the registered rheology, with D from the current velocity and the
+        effective pressure p_s = p_tot (II.34), truncated to [nu_min, nu_max] by the model.
+        The viscosity is lagged (evaluated at the start of the step, Picard), the stress implicit.
+        """
         a = jnp.clip(self.full_fractions(alpha), 0.0, 1.0)
-        mu = jnp.asarray(self.phys.mu)
-        return jnp.tensordot(mu, a, axes=1)
+        models = self.phys.viscosity_models or (None,) * self.ncomp
+        eta = 0.0
+        D = None
+        for k, (mu_k, model) in enumerate(zip(self.phys.mu, models)):
+            if model is None or u is None:
+                eta = eta + a[k] * mu_k
+                continue
+            if D is None:
+                L = velocity_gradient(self.grid, self.sides, u)
+                D = 0.5 * (L + jnp.swapaxes(L, -1, -2))
+            rho_k = self.phys.rho[k]
+            eta = eta + a[k] * rho_k * model.nu(D, p, rho_k)
+        return eta
 
     # --- boundary values -------------------------------------------------------------
     def apply_inlets(self, u: tuple, t):
@@ -215,7 +233,7 @@ class Model:
         dt = jnp.where(s.step == 0, jnp.minimum(dt, num.dt_init), jnp.minimum(dt, num.dt_growth * s.dt))
         if num.viscous_cfl is not None:
             rho = self.density(s.alpha)
-            nu = self.viscosity(s.alpha) / rho
+            nu = self.viscosity(s.alpha, s.u, s.p) / rho
             dt_v = num.viscous_cfl / (jnp.max(nu) * sum(2.0 / h ** 2 for h in g.dx))
             dt = jnp.minimum(dt, dt_v)
         remaining = t_stop - s.t
