@@ -10,7 +10,7 @@ a unit diagonal only in cells with no open face (fully solid), which keeps A reg
 Multigrid follows NUMERICS-NOTES (robust at a 1e6 density jump): piecewise-constant
 prolongation, restriction = its transpose (block sums), coarse face conductance = half the sum
 of the fine faces it covers (the arithmetic mean of the fine coefficients), red-black
-Gauss-Seidel 3+3 sweeps (measured faster here than 2+2), dense Cholesky on the coarsest grid.
+Gauss-Seidel 2+2 sweeps, dense Cholesky on the coarsest grid.
 """
 from __future__ import annotations
 
@@ -61,12 +61,10 @@ def _prolong(c: PLevel, e):
     return st.repeat2(e)
 
 
-def make_ops(periodic: tuple = (), sweeps: int = 3) -> MGOps:
-    """3 + 3 red-black sweeps: on 256x128 with a 1000:1 density jump 6 CG iterations in 18.6 ms
-    against 7 in 21.8 ms with 2 + 2 and 12 in 60 ms with 1 + 1 (this machine, medians)."""
+def make_ops(periodic: tuple = ()) -> MGOps:
     return MGOps(apply=lambda c, x: _apply(c, x, periodic),
                  smooth=lambda c, x, b, rev: _smooth(c, x, b, rev, periodic),
-                 restrict=_restrict, prolong=_prolong, pre=sweeps, post=sweeps)
+                 restrict=_restrict, prolong=_prolong)
 
 
 OPS = make_ops()
