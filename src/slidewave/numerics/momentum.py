@@ -60,7 +60,7 @@ def _local_range(q, periodic):
         if periodic[a]:
             ext = jnp.concatenate([q[st.sl(n, a, slice(-2, -1))], q, q[st.sl(n, a, slice(1, 2))]], axis=a)
         else:
-            ext = jnp.concatenate([q[st.sl(n, a, slice(0, 1))], q, q[st.sl(n, a, slice(-1, None))]], axis=a)
+            ext = st.edge_pad(q, a)
         for sh in (slice(0, -2), slice(2, None)):
             nb = ext[st.sl(n, a, sh)]
             lo, hi = jnp.minimum(lo, nb), jnp.maximum(hi, nb)
@@ -69,12 +69,8 @@ def _local_range(q, periodic):
 
 def face_density(rho):
     """Arithmetic mean of the two cells beside each face (the adjacent cell on the boundary)."""
-    out = []
-    for d in range(rho.ndim):
-        n = rho.ndim
-        a = st.avg(rho, d)
-        out.append(jnp.concatenate([rho[st.sl(n, d, slice(0, 1))], a, rho[st.sl(n, d, slice(-1, None))]], axis=d))
-    return tuple(out)
+    # the average of the edge-padded field puts the boundary cell's value on the boundary face
+    return tuple(st.avg(st.edge_pad(rho, d), d) for d in range(rho.ndim))
 
 
 def advect_momentum(grid: Grid, sides: Sides, u: tuple, rho_face: tuple, mass_flux: tuple,

@@ -278,10 +278,7 @@ def box_volume(n, alpha, lo, hi):
 # --------------------------------------------------------------------------------------------
 # interface normals
 # --------------------------------------------------------------------------------------------
-def _sl(nd, axis, s):
-    idx = [slice(None)] * nd
-    idx[axis] = s
-    return tuple(idx)
+from .stencil import sl as _sl  # noqa: E402  (one index helper for all MAC code)
 
 
 def _pad_edge(c, ndim):

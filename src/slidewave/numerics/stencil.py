@@ -50,6 +50,12 @@ def ghost_pad_t(z, axis: int, s_lo, s_hi):
     return inner
 
 
+def edge_pad(x, axis: int):
+    """One replicated (zero-gradient) layer at each end along ``axis``."""
+    n = x.ndim
+    return jnp.concatenate([x[sl(n, axis, slice(0, 1))], x, x[sl(n, axis, slice(-1, None))]], axis=axis)
+
+
 def wrap_pad(x, axis: int):
     """One periodic ghost layer at each end (cell fields)."""
     return ghost_pad(x, axis, None, None)

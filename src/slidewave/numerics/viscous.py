@@ -175,10 +175,7 @@ def _volume(grid: Grid, staggered: tuple[int, ...]) -> np.ndarray:
 def _edge_eta(eta, d: int, e: int, periodic: tuple = ()):
     """Harmonic mean of the cells touching each (d, e) edge (edge-replicated at walls)."""
     def rep(x, a):
-        if periodic and periodic[a]:
-            return st.wrap_pad(x, a)
-        n = x.ndim
-        return jnp.concatenate([x[st.sl(n, a, slice(0, 1))], x, x[st.sl(n, a, slice(-1, None))]], axis=a)
+        return st.wrap_pad(x, a) if periodic and periodic[a] else st.edge_pad(x, a)
 
     x = rep(rep(eta, d), e)
     n = x.ndim

@@ -89,10 +89,7 @@ OPEN_MIN = 1e-12
 _materialize = plic.materialize
 
 
-def _sl(nd, axis, s):
-    idx = [slice(None)] * nd
-    idx[axis] = s
-    return tuple(idx)
+from .stencil import sl as _sl  # noqa: E402  (one index helper for all MAC code)
 
 
 def _lo_hi(x, axis):
