@@ -152,7 +152,11 @@ def describe_case(case) -> dict[str, Any]:
     faces = sum(int(np.prod(grid.face_shape(d))) for d in range(grid.ndim))
     # state + solver work arrays (roughly 40 cell-sized float64 arrays per component/field)
     mem = (grid.ncells * (ncomp + 40) + faces * 30) * 8 / 2 ** 20
-    return {
+    from .numerics.pressure import n_levels
+
+    nlev = n_levels(grid.shape)
+    coarse = tuple(n >> (nlev - 1) for n in grid.shape)
+    out = {
         "mode": case.domain.mode + (" 3D" if grid.ndim == 3 else " 2D"),
         "cells": list(grid.shape),
         "total_cells": grid.ncells,
@@ -161,7 +165,14 @@ def describe_case(case) -> dict[str, Any]:
         "memory_mb_estimate": round(mem, 1),
         "first_dt_s": float(min(case.time.dt_init, case.time.dt_max)),
         "end_time_s": case.time.end,
+        "multigrid_levels": nlev,
+        "coarsest_grid": list(coarse),
     }
+    if int(np.prod(coarse)) > 512:
+        out["warning"] = (f"multigrid stops at {coarse} (few factors of 2 in the cell counts); "
+                          "choose cells divisible by 2^k for a fast solve, e.g. " +
+                          str([max(4, (n // 16) * 16) for n in grid.shape]))
+    return out
 
 
 # --------------------------------------------------------------------------------------

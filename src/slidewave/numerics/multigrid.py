@@ -72,6 +72,24 @@ def dense_factor(apply: Callable, coeffs: Any, like: Any, singular: bool = False
     return solve
 
 
+DENSE_MAX_UNKNOWNS = 1500  # above this the coarsest grid is smoothed instead (cost n^3 / 3 per step)
+
+
+def coarse_solver(ops: MGOps, apply, coarsest, like, singular: bool = False, sweeps: int = 40):
+    """Dense Cholesky on a small coarsest grid; many symmetric smoothing sweeps on a large one
+    (grids whose cell counts have few factors of 2 stop coarsening early)."""
+    n = sum(x.size for x in jax.tree_util.tree_leaves(like))
+    if n <= DENSE_MAX_UNKNOWNS:
+        return dense_factor(apply, coarsest, like, singular=singular)
+
+    def smooth_solve(b):
+        x = jax.tree_util.tree_map(jnp.zeros_like, b)
+        x = _sweeps(ops, coarsest, x, b, sweeps // 2, False)
+        return _sweeps(ops, coarsest, x, b, sweeps // 2, True)
+
+    return smooth_solve
+
+
 def _sweeps(ops: MGOps, c, x, b, n, reverse):
     # each sweep is its own loop body: fusing consecutive sweeps was 3-4x slower on CPU
     return lax.fori_loop(0, n, lambda _, xx: ops.smooth(c, xx, b, reverse), x)

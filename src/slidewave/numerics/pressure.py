@@ -24,7 +24,7 @@ from ..grid.mac import Grid
 from . import stencil as st
 from .boundary import Sides, all_neumann, periodic_axes, pressure_dirichlet
 from .krylov import pcg
-from .multigrid import MGOps, dense_factor, vcycle
+from .multigrid import MGOps, coarse_solver, dense_factor, vcycle
 
 
 class PLevel(NamedTuple):
@@ -148,7 +148,7 @@ class PressureSolver:
         fluid = jnp.where(solid, 0.0, 1.0)
         if self.singular:  # closed box: remove the constant null space from the data
             b = b - fluid * jnp.sum(b) / jnp.sum(fluid)
-        coarse = dense_factor(self.ops.apply, lv[-1], jnp.zeros_like(lv[-1].extra), singular=self.singular)
+        coarse = coarse_solver(self.ops, self.ops.apply, lv[-1], jnp.zeros_like(lv[-1].extra), singular=self.singular)
         precond = lambda r: vcycle(self.ops, lv, coarse, r)
         apply = lambda x: self.ops.apply(lv[0], x)
         x0 = jnp.zeros_like(b) if x0 is None else x0

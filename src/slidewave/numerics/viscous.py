@@ -28,7 +28,7 @@ from ..grid.mac import Grid
 from . import stencil as st
 from .boundary import Sides, periodic_axes, tangential_sign
 from .krylov import pcg
-from .multigrid import MGOps, dense_factor, vcycle
+from .multigrid import MGOps, coarse_solver, dense_factor, vcycle
 
 
 class VLevel(NamedTuple):
@@ -312,7 +312,7 @@ class ViscousSolver:
         def multigrid(_):
             lv = self.levels(rho_face, eta, dt, mask)
             zeros = tuple(jnp.zeros_like(m) for m in lv[-1].mask)
-            coarse = dense_factor(op.apply, lv[-1], zeros)
+            coarse = coarse_solver(self.ops, op.apply, lv[-1], zeros)
             return pcg(apply, b, x0, lambda r: vcycle(self.ops, lv, coarse, r), self.tol, self.max_iter, atol=atol)
 
         def mass_jacobi(_):
