@@ -96,3 +96,24 @@ def test_viscous_operator_spd_and_solves_1e8_contrast(axisym):
     uu = np.concatenate([np.asarray(x).ravel() for x in u])
     assert bool(info.converged) and int(info.iterations) < 30
     assert np.abs(uu - ud).max() / np.abs(ud).max() < 1e-8
+
+
+def test_pressure_large_coarsest_grid_falls_back_to_smoothing():
+    """100x70 stops coarsening at 50x35 (1750 cells > the dense limit): the smoothed coarsest
+    level still gives a converging, symmetric preconditioner."""
+    from slidewave.numerics.multigrid import DENSE_MAX_UNKNOWNS
+
+    g = Grid((100, 70), (0.0, 0.0), (1.0, 0.7))
+    sides = (("no_slip", "no_slip"), ("no_slip", "open"))
+    solver = P.PressureSolver(g, sides, 1e-10, 300)
+    assert np.prod(np.array(g.shape) // 2 ** (solver.nlev - 1)) > DENSE_MAX_UNKNOWNS
+    X, Y = g.mesh()
+    rho = jnp.asarray(np.where(Y < 0.3, 1000.0, 1.0))
+    ap = tuple(jnp.ones(g.face_shape(d)) for d in range(2))
+    T = P.face_conductance(g, sides, face_density(rho), ap, 1.0)
+    b = jnp.asarray(np.sin(4 * X) * np.cos(3 * Y))
+    solid = jnp.zeros(g.shape, bool)
+    x, info = jax.jit(solver.solve)(T, solid, b)
+    r = b - solver.ops.apply(solver.levels(T, solid)[0], x)
+    assert bool(info.converged) and int(info.iterations) < 100
+    assert float(jnp.linalg.norm(r) / jnp.linalg.norm(b)) < 1e-9
