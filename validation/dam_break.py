@@ -67,10 +67,10 @@ def main(quick: bool = False):
     vol = {k: abs(v["final"] - v["initial"]) / v["initial"] for k, v in s3["volumes"].items()}
     lines += ["", f"3D (64×8×24, free-slip side walls) vs 2D 64×24: largest front difference {100 * diff:.3g} %; "
                   f"3D volume change {max(vol.values()):.1e} relative.", "",
-              "The front runs 10-18 % ahead of the experiment at every resolution; the finest grids agree",
-              "with each other within a few per cent, so the difference is not a resolution effect. Numerical",
-              "studies commonly find the same lead and attribute it to the gate release in the experiment;",
-              "the issue's 5 % target is not met (tests/test_runs.py keeps it as a strict xfail)."]
+              "The front runs 7-18 % ahead of the experiment at every resolution; 128x48 and 256x96 agree with",
+              "each other within about 2 points, so the difference is not a resolution effect. The gate release in",
+              "the experiment is a likely cause (not verified here). The issue's 5 % target is not met",
+              "(tests/test_runs.py keeps it as a strict xfail)."]
     (HERE / "dam_break.md").write_text("\n".join(lines) + "\n")
     try:
         import matplotlib
