@@ -205,3 +205,24 @@ def test_inlet_delivers_its_volume():
     # the inlet opens for whole steps only: 0.1 s is 20 steps of 5 ms exactly (dt stays 5 ms: CFL)
     assert all(abs(float(i.dt) - 0.005) < 1e-15 for i in infos)
     assert abs(v[1] - 0.5 * 0.1 * 0.1) / (0.5 * 0.1 * 0.1) < 1e-9
+
+
+def test_wall_friction_decelerates_a_plug_at_mu_g():
+    """A nu = 1 m^2/s layer sliding on a friction floor (mu_wall = 0.317, thesis II.3) in a
+    periodic channel: its mean velocity falls at mu_wall g (shear stress = mu_wall x pressure)."""
+    mu, T = 0.317, 0.2
+    case = make_case(
+        materials={"air": {"density": 1.0, "viscosity": {"model": "newtonian", "nu": 1.48e-5}},
+                   "slide": {"density": 1430.0, "viscosity": {"model": "newtonian", "nu": 1.0}}},
+        domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [0.25, 0.5], "cells": [8, 16]},
+        initial={"background": "air", "regions": [{"component": "slide", "shape": "below", "level": 0.25,
+                                                   "velocity": [1.0, 0.0]}]},
+        boundaries={"x_lo": {"type": "periodic"}, "x_hi": {"type": "periodic"},
+                    "y_lo": {"type": "no_slip", "mu_wall": mu}, "y_hi": {"type": "open"}},
+        time={"end": T, "dt_max": 0.005, "dt_init": 0.005, "cfl": 0.5})
+    model, geom, s, infos = simulate(case)
+    a = np.asarray(s.alpha[0])
+    u = np.asarray(s.u[0])[:-1]
+    U = (a * u).sum() / a.sum()
+    expected = 1.0 - mu * G * T
+    assert abs(U - expected) / expected < 0.01

@@ -39,7 +39,10 @@ def _sides(case) -> tuple:
         pair = []
         for end in ("lo", "hi"):
             b = case.boundary(f"{SIDE_NAMES[d]}_{end}")
-            pair.append(b.type if b is not None else "no_slip")
+            kind = b.type if b is not None else "no_slip"
+            if kind == "no_slip" and getattr(b, "mu_wall", None) is not None:
+                kind = "friction"
+            pair.append(kind)
         out.append(tuple(pair))
     return tuple(out)
 
@@ -133,7 +136,10 @@ def build(case):
     t = case.time
     num = Numerics(cfl=t.cfl, dt_max=t.dt_max, dt_init=t.dt_init, viscous_cfl=t.viscous_cfl,
                    tol=case.solver.tol, viscous_tol=case.solver.viscous_tol, max_iter=case.solver.max_iter)
-    model = Model(grid, _sides(case), phys, num, _inlets(case, components))
+    frictions = tuple((d, k, float(case.boundary(f"{SIDE_NAMES[d]}_{end}").mu_wall))
+                      for d in range(case.ndim) for k, end in enumerate(("lo", "hi"))
+                      if _sides(case)[d][k] == "friction")
+    model = Model(grid, _sides(case), phys, num, _inlets(case, components), frictions)
     geom = build_geometry(case, grid)
     frac, u = initial_fields(case, grid, components)
     frac = frac * np.asarray(geom.open_frac)[None]

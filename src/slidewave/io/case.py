@@ -459,6 +459,8 @@ class Initial(_Model):
 # --------------------------------------------------------------------------------------
 class NoSlip(_Model):
     type: Literal["no_slip"] = Field(description="no_slip")
+    mu_wall: float | None = Field(None, ge=0, description="Coulomb wall friction coefficient >= 0 (thesis II.3): "
+                                                        "shear stress = mu_wall x pressure; omitted: no slip")
 
 
 class FreeSlip(_Model):

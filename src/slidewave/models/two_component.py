@@ -110,9 +110,10 @@ class Model:
     """Static set-up of a two-component run; ``step`` is a pure jittable function."""
 
     def __init__(self, grid: Grid, sides: Sides, physics: Physics, numerics: Numerics,
-                 inlets: tuple[Inlet, ...] = ()):
+                 inlets: tuple[Inlet, ...] = (), frictions: tuple = ()):
         self.grid, self.sides, self.phys, self.num = grid, sides, physics, numerics
         self.inlets = inlets
+        self.frictions = tuple(frictions)  # (axis, side 0/1, mu_wall) of "friction" walls
         self.ncomp = len(physics.rho)
         self.psolve = PressureSolver(grid, sides, numerics.tol, numerics.max_iter)
         self.vsolve = ViscousSolver(grid, sides, numerics.viscous_tol, numerics.max_iter)
@@ -293,9 +294,40 @@ class Model:
         scale = jnp.sqrt(sum(jnp.sum((m * rho_face[d] * self.face_vol[d] * (jnp.abs(u_star[d]) / dt
                                                                            + abs(phys.gravity[d]))) ** 2)
                              for d, m in enumerate(mask)))
+        drag = self.wall_drag(u, s.p, self.density(alpha)) if self.frictions else None
         u_visc, vinfo = self.vsolve.solve(rho_face, eta, dt, mask, rhs, u_fixed, u_star,
-                                          atol=ROUNDOFF_FLOOR * scale)
+                                          atol=ROUNDOFF_FLOOR * scale, drag=drag)
+        if self.frictions:  # one Picard pass: friction from the new sliding speed (O(dt^2) lag)
+            drag = self.wall_drag(u_visc, s.p, self.density(alpha))
+            u_visc, vinfo = self.vsolve.solve(rho_face, eta, dt, mask, rhs, u_fixed, u_visc,
+                                              atol=ROUNDOFF_FLOOR * scale, drag=drag)
         return u_visc, eta, vinfo
+
+    def wall_drag(self, u, p, rho, u_reg: float = 1e-4):
+        """Implicit Coulomb friction on friction walls (thesis II.3), per axis on faces (kg/s).
+
+        The shear stress on the wall is mu_wall times the wall pressure (the wall-adjacent cell's
+        pressure extrapolated hydrostatically over the half cell), against the sliding direction: tau = -mu_wall p u / max(|u|, u_reg). Lagged in |u| and p,
+        implicit in u, it enters the viscous system as a diagonal term k = mu_wall p A / |u|.
+        """
+        g, nd = self.grid, self.grid.ndim
+        drag = [jnp.zeros(g.face_shape(d)) for d in range(nd)]
+        for e, side, mu in self.frictions:
+            idx = 0 if side == 0 else -1
+            lay = st.sl(nd, e, slice(0, 1) if side == 0 else slice(-1, None))
+            # + rho g h/2 towards a floor (side 0 with gravity pointing at it), - towards a ceiling
+            toward = -self.phys.gravity[e] if side == 0 else self.phys.gravity[e]
+            p_layer = p[lay] + rho[lay] * toward * 0.5 * g.dx[e]
+            for d in range(nd):
+                if d == e:
+                    continue
+                p_face = jnp.maximum(st.avg(st.edge_pad(p_layer, d), d), 0.0)
+                area = jnp.asarray(_volume(g, (d,)) / g.dx[e])
+                area = area[st.sl(nd, e, slice(0, 1))] if area.shape[e] > 1 else area
+                u_layer = u[d][st.sl(nd, e, slice(0, 1) if side == 0 else slice(-1, None))]
+                k = mu * p_face * area / jnp.maximum(jnp.abs(u_layer), u_reg)
+                drag[d] = drag[d].at[st.sl(nd, e, idx)].add(jnp.squeeze(k, axis=e))
+        return tuple(drag)
 
     def project(self, s: State, alpha, u_visc, rho_face, geom: Geometry, dt):
         """Incremental variable-density projection; returns (u, p, SolveInfo)."""

@@ -4,11 +4,12 @@
 Kinds: ``no_slip``, ``free_slip``, ``open`` (atmosphere: p = 0, in/outflow, stress free),
 ``inlet`` (a no-slip wall through which a prescribed normal velocity enters), ``axis``
 (r = 0 of an axisymmetric grid: u_r = 0, symmetric u_z), ``periodic`` (both sides of an
-axis; the last face along that axis is the first one again).
+axis; the last face along that axis is the first one again), ``friction`` (a wall with Coulomb
+friction: no viscous shear through the wall edge, a friction drag on the adjacent faces instead).
 """
 from __future__ import annotations
 
-KINDS = ("no_slip", "free_slip", "open", "inlet", "axis", "periodic")
+KINDS = ("no_slip", "free_slip", "open", "inlet", "axis", "periodic", "friction")
 
 Sides = tuple[tuple[str, str], ...]
 

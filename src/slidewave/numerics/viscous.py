@@ -247,12 +247,15 @@ class ViscousSolver:
             diag[d] = diag[d] + pat * out[d][b]
         return tuple(jnp.where(x > 0, x, 1.0) for x in diag)
 
-    def levels(self, rho_face: tuple, eta, dt, mask: tuple):
-        """rho_face per axis (kg/m^3), eta at cells (Pa s), mask per axis (1 unknown)."""
+    def levels(self, rho_face: tuple, eta, dt, mask: tuple, drag=None):
+        """rho_face per axis (kg/m^3), eta at cells (Pa s), mask per axis (1 unknown);
+        drag: optional per-axis implicit drag coefficients on faces (kg/s), added to the mass term."""
         nd = self.grid.ndim
         out = []
         g = self.grid
         M = tuple(rho_face[d] * jnp.asarray(_volume(g, (d,))) / dt for d in range(nd))
+        if drag is not None:
+            M = tuple(m + k for m, k in zip(M, drag))
         Kc = 2.0 * eta * jnp.asarray(_volume(g, ()))
         masks = [tuple(mask)]
         for lev in range(1, self.nlev):
@@ -288,7 +291,8 @@ class ViscousSolver:
         lap = sum(2.0 / h ** 2 for h in self.grid.dx)
         return dt * lap * jnp.max(jnp.asarray([jnp.max(e / r) for e, r in zip(eta_f, rho_face)]))
 
-    def solve(self, rho_face: tuple, eta, dt, mask: tuple, rhs: tuple, u_fixed: tuple, x0: tuple, atol=0.0):
+    def solve(self, rho_face: tuple, eta, dt, mask: tuple, rhs: tuple, u_fixed: tuple, x0: tuple, atol=0.0,
+              drag=None):
         """Solve A u = rhs on the unknown faces, u = u_fixed on the fixed ones.
 
         rhs is the integrated right-hand side (N: rho V u*/dt + body forces V).
@@ -297,6 +301,8 @@ class ViscousSolver:
         op = self.op
         g, nd = self.grid, self.grid.ndim
         M0 = tuple(rho_face[d] * jnp.asarray(_volume(g, (d,))) / dt for d in range(nd))
+        if drag is not None:  # implicit wall friction: a diagonal term, the system stays SPD
+            M0 = tuple(m + k for m, k in zip(M0, drag))
         Kc0 = 2.0 * eta * jnp.asarray(_volume(g, ()))
         ones = tuple(jnp.ones(g.face_shape(d)) for d in range(nd))
         fine = self._make(g, M0, Kc0, eta, mask, ones, probe=False)
@@ -310,7 +316,7 @@ class ViscousSolver:
         apply = lambda v: op.apply(fine, v)
 
         def multigrid(_):
-            lv = self.levels(rho_face, eta, dt, mask)
+            lv = self.levels(rho_face, eta, dt, mask, drag)
             zeros = tuple(jnp.zeros_like(m) for m in lv[-1].mask)
             coarse = coarse_solver(self.ops, op.apply, lv[-1], zeros)
             return pcg(apply, b, x0, lambda r: vcycle(self.ops, lv, coarse, r), self.tol, self.max_iter, atol=atol)
