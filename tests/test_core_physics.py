@@ -221,7 +221,7 @@ def test_wall_friction_decelerates_a_plug_at_mu_g():
                     "y_lo": {"type": "no_slip", "mu_wall": mu}, "y_hi": {"type": "open"}},
         time={"end": T, "dt_max": 0.005, "dt_init": 0.005, "cfl": 0.5})
     model, geom, s, infos = simulate(case)
-    a = np.asarray(s.alpha[0])
+    a = np.asarray(s.alpha[case.component_names.index("slide") - 1])  # BASE's unused water comes first
     u = np.asarray(s.u[0])[:-1]
     U = (a * u).sum() / a.sum()
     expected = 1.0 - mu * G * T
