@@ -5,7 +5,6 @@ import copy
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from slidewave.io.case import parse_case
 from slidewave.runner import build

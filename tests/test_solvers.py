@@ -3,7 +3,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-import scipy.sparse.linalg as spla
 
 import slidewave  # noqa: F401  (float64)
 from slidewave.grid.mac import Grid

@@ -44,7 +44,7 @@ def bench_case(cells, case_path: Path, warm_time: float = 0.1, repeats: int = 5,
     t0 = time.perf_counter()
     compiled = step.lower(s, geom, jnp.asarray(10.0)).compile()
     compile_s = time.perf_counter() - t0
-    iters_p, iters_v, nsteps = [], [], 0
+    nsteps = 0
     while float(s.t) < warm_time:
         s, info = compiled(s, geom, jnp.asarray(warm_time))
         nsteps += 1

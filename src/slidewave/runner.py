@@ -5,7 +5,6 @@ one compiled time step and writes probes, VTK fields, checkpoints and ``summary.
 """
 from __future__ import annotations
 
-import json
 import math
 import time
 from pathlib import Path
@@ -265,8 +264,7 @@ def _check(info, prev: State, new: State, model: Model, step: int):
         arrs = [np.asarray(x) for x in new.u] + [np.asarray(new.p)]
         where = next((_where_max(a, g) for a in arrs if not np.all(np.isfinite(a))), "unknown")
         raise SimulationError(f"t = {t:.6g} s, step {step}: non-finite values (NaN/inf) near {where}")
-    rate = sum(float(jnp.max(jnp.abs(new.u[d]))) / g.dx[d] for d in range(g.ndim))
-    cfl_after = rate * float(info.dt)
+    cfl_after = float(info.cfl_after)  # computed inside the step: no extra device work per step
     # a single step may end above the target CFL (the next dt then shrinks); a runaway is a
     # velocity that outruns the grid by an order of magnitude within one step
     if cfl_after > RUNAWAY_CFL:

@@ -13,10 +13,9 @@ Everything here is a pure function of arrays; ``Model`` holds the static set-up.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from dataclasses import dataclass
+from typing import NamedTuple
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -62,6 +61,7 @@ class StepInfo(NamedTuple):
     v_res: jnp.ndarray
     v_ok: jnp.ndarray
     umax: jnp.ndarray
+    cfl_after: jnp.ndarray  # dt * sum_d max|u_new_d| / h_d: the step's CFL with its result
     finite: jnp.ndarray
 
 
@@ -98,12 +98,6 @@ class Numerics:
     viscous_tol: float = 1e-9
     max_iter: int = 300
     limiter: str = "van_leer"
-
-
-def _bshape(grid: Grid, d: int) -> list[int]:
-    s = [1] * grid.ndim
-    s[d] = -1
-    return s
 
 
 class Model:
@@ -255,10 +249,12 @@ class Model:
         u_new, p_new, pinfo = self.project(s, alpha, u_visc, rho_face, geom, dt)
 
         conv, visc = self.cfl_numbers(u, self.density(alpha), eta, dt)
-        umax = jnp.max(jnp.asarray([jnp.max(jnp.abs(x)) for x in u_new]))
+        umax_d = [jnp.max(jnp.abs(x)) for x in u_new]
+        umax = jnp.max(jnp.asarray(umax_d))
+        cfl_after = dt * sum(m / h for m, h in zip(umax_d, self.grid.dx))
         finite = jnp.isfinite(umax) & jnp.all(jnp.isfinite(p_new)) & jnp.all(jnp.isfinite(alpha))
         info = StepInfo(dt, conv, visc, pinfo.iterations, pinfo.residual, pinfo.converged,
-                        vinfo.iterations, vinfo.residual, vinfo.converged, umax, finite)
+                        vinfo.iterations, vinfo.residual, vinfo.converged, umax, cfl_after, finite)
         return State(t_new, s.step + 1, dt_target, u_new, p_new, alpha), info
 
     def advect(self, s: State, u, geom: Geometry, dt):
@@ -390,7 +386,6 @@ class Model:
         """
         g = self.grid
         rho_f = face_density(self.density(s.alpha))
-        mask = self.unknown_mask(geom)
         ug = []
         for d in range(g.ndim):
             m = np.asarray(self.boundary_face_mask(d))

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -24,7 +23,7 @@ from ..grid.mac import Grid
 from . import stencil as st
 from .boundary import Sides, all_neumann, periodic_axes, pressure_dirichlet
 from .krylov import pcg
-from .multigrid import MGOps, coarse_solver, dense_factor, vcycle
+from .multigrid import MGOps, coarse_solver, vcycle
 
 
 class PLevel(NamedTuple):

@@ -28,7 +28,7 @@ from ..grid.mac import Grid
 from . import stencil as st
 from .boundary import Sides, periodic_axes, tangential_sign
 from .krylov import pcg
-from .multigrid import MGOps, coarse_solver, dense_factor, vcycle
+from .multigrid import MGOps, coarse_solver, vcycle
 
 
 class VLevel(NamedTuple):
@@ -247,16 +247,21 @@ class ViscousSolver:
             diag[d] = diag[d] + pat * out[d][b]
         return tuple(jnp.where(x > 0, x, 1.0) for x in diag)
 
+    def _fine_terms(self, rho_face: tuple, eta, dt, drag=None):
+        """Mass term rho V / dt per face (plus the implicit wall-friction drag, a diagonal term
+        that keeps the system SPD) and the cell weights 2 eta V of the finest level."""
+        g, nd = self.grid, self.grid.ndim
+        M = tuple(rho_face[d] * jnp.asarray(_volume(g, (d,))) / dt for d in range(nd))
+        if drag is not None:
+            M = tuple(m + k for m, k in zip(M, drag))
+        return M, 2.0 * eta * jnp.asarray(_volume(g, ()))
+
     def levels(self, rho_face: tuple, eta, dt, mask: tuple, drag=None):
         """rho_face per axis (kg/m^3), eta at cells (Pa s), mask per axis (1 unknown);
         drag: optional per-axis implicit drag coefficients on faces (kg/s), added to the mass term."""
         nd = self.grid.ndim
         out = []
-        g = self.grid
-        M = tuple(rho_face[d] * jnp.asarray(_volume(g, (d,))) / dt for d in range(nd))
-        if drag is not None:
-            M = tuple(m + k for m, k in zip(M, drag))
-        Kc = 2.0 * eta * jnp.asarray(_volume(g, ()))
+        M, Kc = self._fine_terms(rho_face, eta, dt, drag)
         masks = [tuple(mask)]
         for lev in range(1, self.nlev):
             fm = masks[-1]
@@ -275,9 +280,8 @@ class ViscousSolver:
             out.append(c)
             if lev + 1 < self.nlev:
                 # lumped Galerkin mass and volume-weighted arithmetic viscosity on the coarse grid
-                Mm = tuple(m * 1.0 for m in M)
                 Mc = self.op.restrict(c._replace(mask=tuple(jnp.ones_like(m) for m in M),
-                                                 cmask=tuple(jnp.ones(self.grids[lev + 1].face_shape(d)) for d in range(nd))), Mm)
+                                                 cmask=tuple(jnp.ones(self.grids[lev + 1].face_shape(d)) for d in range(nd))), M)
                 Kc = st.block_sum(Kc)
                 eta = Kc / (2.0 * jnp.asarray(_volume(self.grids[lev + 1], ())))
                 M = Mc
@@ -300,10 +304,7 @@ class ViscousSolver:
         """
         op = self.op
         g, nd = self.grid, self.grid.ndim
-        M0 = tuple(rho_face[d] * jnp.asarray(_volume(g, (d,))) / dt for d in range(nd))
-        if drag is not None:  # implicit wall friction: a diagonal term, the system stays SPD
-            M0 = tuple(m + k for m, k in zip(M0, drag))
-        Kc0 = 2.0 * eta * jnp.asarray(_volume(g, ()))
+        M0, Kc0 = self._fine_terms(rho_face, eta, dt, drag)
         ones = tuple(jnp.ones(g.face_shape(d)) for d in range(nd))
         fine = self._make(g, M0, Kc0, eta, mask, ones, probe=False)
         fixed = tuple((1.0 - m) * uf for m, uf in zip(mask, u_fixed))
