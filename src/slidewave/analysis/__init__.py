@@ -1,0 +1,22 @@
+"""Post-processing of granular runs (Paper I, sec. I.4-I.5).
+
+- ``granular``: Lode angle, ||D||, stress ratios MC/DP and MN/DP, dissipation T_dev:D and
+  shear bands per cell (Figs. I.7-I.16); dissipated energy binned by Lode angle (Fig. I.17)
+- ``profile``: pile thickness h(x), surface height z_s(x), runout and height, CSV output
+- ``plots``: PNG figures of the above (matplotlib imported lazily; not imported here)
+"""
+from .granular import (
+           dissipation_by_lode,
+           dissipation_rate,
+           granular_fields,
+           stress_ratio_extremes,
+)
+from .profile import (
+           pile_profile,
+           read_profile_csv,
+           runout_and_height,
+           write_profile_csv,
+)
+
+__all__ = ["granular_fields", "dissipation_rate", "dissipation_by_lode", "stress_ratio_extremes",
+           "pile_profile", "write_profile_csv", "read_profile_csv", "runout_and_height"]

@@ -264,9 +264,12 @@ class Model:
         transported with it (kg/m^3).
         """
         g, phys = self.grid, self.phys
-        alpha, flux = vof_periodic.advect(s.alpha, u, dt, g, s.step, periodic_axes(self.sides),
-                                          inflow=self.inflow_fractions(s.t),
-                                          open_frac=geom.open_frac, face_frac=geom.face_frac)
+        if self.ncomp > 1:
+            alpha, flux = vof_periodic.advect(s.alpha, u, dt, g, s.step, periodic_axes(self.sides),
+                                              inflow=self.inflow_fractions(s.t),
+                                              open_frac=geom.open_frac, face_frac=geom.face_frac)
+        else:  # a single material fills the domain: nothing to transport
+            alpha, flux = s.alpha, tuple(jnp.zeros((0,) + g.face_shape(d)) for d in range(g.ndim))
         rho_c = jnp.asarray(phys.rho)
         mass_flux = tuple(
             geom.face_frac[d] * self.area[d]

@@ -1,0 +1,243 @@
+"""Granular analysis (Paper I, Figs. I.7-I.17): per-cell fields, dissipation histogram, pile
+profiles, CSV and figures. One small (8, 4) field holds all deformation types so that
+granular_fields compiles once."""
+import math
+
+import jax
+import numpy as np
+import pytest
+
+from slidewave.analysis.granular import (
+    dissipation_by_lode,
+    granular_fields,
+    stress_ratio_extremes,
+)
+from slidewave.analysis.profile import (
+    pile_profile,
+    read_profile_csv,
+    runout_and_height,
+    write_profile_csv,
+)
+from slidewave.rheology.element_test import element_test
+
+PHI = 36.5
+MU = math.sin(math.radians(PHI))  # as the element test (Table I.1): mu = sin(phi)
+NX, NZ = 8, 4
+
+fields_j = jax.jit(granular_fields)
+
+
+def shear(g, angle=0.0):
+    """Planar simple shear with rate g (||D|| = g / 2), rotated by ``angle`` in the x-z plane."""
+    c, s = math.cos(angle), math.sin(angle)
+    R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    return R @ np.array([[0, g / 2, 0], [g / 2, 0, 0], [0, 0, 0]]) @ R.T
+
+
+# axes (r, z, hoop): radial spreading and hoop stretching, vertical squeezing
+AXI_COMPRESSION = np.diag([1.0, -2.0, 1.0])    # one negative, two equal positive: -30 deg
+EXTENSION = np.diag([-1.0, 2.0, -1.0])         # two negative, one positive: +30 deg
+
+CELLS = {  # (i, k): (D, alpha)
+    (0, 0): (shear(4.0), 1.0),                 # ||D|| = 2: shear band, Lode 0
+    (0, 1): (shear(0.5, 0.7), 1.0),            # rotated, ||D|| = 0.25: Lode 0, no band
+    (0, 2): (0.1 * AXI_COMPRESSION, 1.0),      # ||D|| = 0.173
+    (0, 3): (EXTENSION, 1.0),                  # ||D|| = 1.73: band, Lode 30
+    (1, 0): (np.zeros((3, 3)), 1.0),           # at rest
+    (1, 1): (shear(1e-8), 1.0),                # below d_floor
+    (1, 2): (AXI_COMPRESSION, 0.3),            # outside the slide
+}
+
+
+@pytest.fixture(scope="module")
+def case():
+    rng = np.random.default_rng(1)
+    A = rng.normal(size=(NX, NZ, 3, 3))
+    D = 0.5 * (A + np.swapaxes(A, -1, -2))
+    D -= np.trace(D, axis1=-2, axis2=-1)[..., None, None] / 3 * np.eye(3)
+    alpha = np.where(rng.uniform(size=(NX, NZ)) > 0.2, 1.0, 0.0)
+    for (i, k), (d, a) in CELLS.items():
+        D[i, k], alpha[i, k] = d, a
+    eta = rng.uniform(0.5, 3.0, size=(NX, NZ))
+    out = {k: np.asarray(v) for k, v in fields_j(D, eta, alpha, MU).items()}
+    return D, eta, alpha, out
+
+
+@pytest.fixture(scope="module")
+def table():
+    return {(r["lode_deg"], r["model"]): r["Tdev_rel"] for r in element_test(PHI)}
+
+
+def test_simple_shear_is_isochoric_with_equal_stresses(case):
+    _, _, _, f = case
+    for c in ((0, 0), (0, 1)):
+        assert abs(f["lode_angle"][c]) < 1e-13
+        assert f["stress_ratio_mc_dp"][c] == pytest.approx(1.0, abs=1e-15)
+        assert f["stress_ratio_mn_dp"][c] == pytest.approx(1.0, abs=1e-15)
+    assert f["D_norm"][0, 0] == pytest.approx(2.0, rel=1e-15)  # ||D|| = gamma_dot / 2 (I.8)
+    assert f["D_norm"][0, 1] == pytest.approx(0.25, rel=1e-14)
+
+
+def test_triaxial_compression_matches_element_test(case, table):
+    _, _, _, f = case
+    c = (0, 2)
+    assert f["lode_angle"][c] == pytest.approx(-30.0, abs=1e-9)
+    assert f["stress_ratio_mc_dp"][c] == pytest.approx(table[(-30, "MC")], rel=1e-9)
+    assert f["stress_ratio_mn_dp"][c] == pytest.approx(table[(-30, "MN")], rel=1e-9)
+    assert f["stress_ratio_mc_dp"][c] == pytest.approx(1.44, abs=0.01)  # Table I.1
+    assert f["stress_ratio_mn_dp"][c] == pytest.approx(1.28, abs=0.01)
+
+
+def test_triaxial_extension(case, table):
+    _, _, _, f = case
+    c = (0, 3)
+    assert f["lode_angle"][c] == pytest.approx(30.0, abs=1e-9)
+    assert f["stress_ratio_mc_dp"][c] == pytest.approx(table[(30, "MC")], rel=1e-9)
+    assert f["stress_ratio_mn_dp"][c] == pytest.approx(table[(30, "MN")], rel=1e-9)
+    assert f["stress_ratio_mc_dp"][c] == pytest.approx(0.96, abs=0.01)
+    assert f["stress_ratio_mn_dp"][c] == pytest.approx(0.89, abs=0.01)
+
+
+def test_rest_and_outside_slide(case):
+    _, _, _, f = case
+    for c in ((1, 0), (1, 1)):  # at rest / below d_floor: angle undefined -> 0, ratios 1
+        assert f["lode_angle"][c] == 0.0
+        assert f["stress_ratio_mc_dp"][c] == 1.0
+        assert f["stress_ratio_mn_dp"][c] == 1.0
+        assert f["lode_near_zero"][c] == 0.0
+    assert f["dissipation"][1, 0] == 0.0
+    for name, v in f.items():  # outside the slide everything is 0
+        assert v[1, 2] == 0.0, name
+
+
+def test_dissipation_is_deviatoric_stress_power(case):
+    D, eta, alpha, f = case
+    Tdev = 2 * eta[..., None, None] * D  # D is traceless here: T_dev = 2 eta D (I.16)
+    by_hand = np.where(alpha > 0.5, np.sum(Tdev * D, axis=(-2, -1)), 0.0)
+    np.testing.assert_allclose(f["dissipation"], by_hand, rtol=1e-13, atol=0)
+    # simple shear g = 4: T_dev:D = eta g^2 = 4 eta ||D||^2, not 2 eta ||D||^2
+    assert f["dissipation"][0, 0] == pytest.approx(16.0 * eta[0, 0], rel=1e-14)
+
+
+def test_shear_band_flags_fig_I16(case):
+    _, _, _, f = case
+    # (0,0): ||D|| 2, Lode 0 -> both; (0,1): ||D|| 0.25, Lode 0 -> Lode only;
+    # (0,2): ||D|| 0.17, -30 -> neither; (0,3): ||D|| 1.73, +30 -> band only
+    np.testing.assert_array_equal(f["shear_band"][0], [1, 0, 0, 1])
+    np.testing.assert_array_equal(f["lode_near_zero"][0], [1, 1, 0, 0])
+    np.testing.assert_array_equal(f["band_class"][0], [3, 2, 0, 1])
+    slide = case[2] > 0.5
+    np.testing.assert_array_equal(f["shear_band"] > 0, slide & (f["D_norm"] > 1.0))
+
+
+def test_dissipation_histogram_sums_to_total(case):
+    _, _, alpha, f = case
+    vol = 1e-3 * (1.0 + np.arange(NX))[:, None] * np.ones((1, NZ))  # axisymmetric-like r dr dz
+    mask = alpha > 0.5
+    edges, e = dissipation_by_lode(f["lode_angle"], f["dissipation"], vol, mask)
+    np.testing.assert_allclose(edges, np.linspace(-30, 30, 13), atol=1e-12)
+    total = np.sum(np.where(mask, f["dissipation"] * vol, 0.0))
+    assert float(np.sum(e)) == pytest.approx(total, rel=1e-13)
+    # +-30 deg cells land in the outer bins, the two shear cells in [0, 5)
+    i0 = np.argwhere(np.isclose(np.asarray(edges), 0.0))[0, 0]
+    assert float(e[i0]) >= float(np.sum(f["dissipation"][0, :2] * vol[0, :2]))
+    assert float(e[0]) >= float(f["dissipation"][0, 2] * vol[0, 2]) > 0
+    assert float(e[-1]) >= float(f["dissipation"][0, 3] * vol[0, 3]) > 0
+    # additive over time steps: two steps of dt = 0.25 equal one of dt = 0.5
+    _, e1 = dissipation_by_lode(f["lode_angle"], f["dissipation"], vol, mask, dt=0.25)
+    _, e2 = dissipation_by_lode(f["lode_angle"], f["dissipation"], vol, mask, dt=0.5)
+    np.testing.assert_allclose(2 * np.asarray(e1), e2, rtol=1e-14)
+
+
+def test_stress_ratio_extremes(case, table):
+    _, _, alpha, f = case
+    row = np.zeros((NX, NZ), bool)
+    row[0] = True  # shear, compression, extension
+    for name, model in (("stress_ratio_mc_dp", "MC"), ("stress_ratio_mn_dp", "MN")):
+        lo, hi = stress_ratio_extremes(f[name], row)
+        assert float(lo) == pytest.approx(table[(30, model)], rel=1e-9)
+        assert float(hi) == pytest.approx(table[(-30, model)], rel=1e-9)
+        lo, hi = stress_ratio_extremes(f[name], alpha > 0.5)
+        assert float(hi) == pytest.approx(table[(-30, model)], rel=1e-9)
+    # MC is not monotone in theta: its minimum is the side of the hexagon, not the extension
+    # corner: g = sqrt3 / sqrt(3 + mu^2) = 0.946 at tan(theta) = mu / sqrt3 (18.9 deg) < 0.964
+    lo, _ = stress_ratio_extremes(f["stress_ratio_mc_dp"], alpha > 0.5)
+    assert math.sqrt(3) / math.sqrt(3 + MU ** 2) - 1e-12 <= float(lo) < table[(30, "MC")]
+    lo, _ = stress_ratio_extremes(f["stress_ratio_mn_dp"], alpha > 0.5)
+    assert float(lo) == pytest.approx(table[(30, "MN")], rel=1e-9)  # MN is monotone
+    lo, hi = stress_ratio_extremes(f["stress_ratio_mc_dp"], np.zeros((NX, NZ), bool))
+    assert math.isnan(float(lo)) and math.isnan(float(hi))
+
+
+# --- pile profiles -----------------------------------------------------------------------
+
+DZ = 0.025  # nodes 0, 0.025, 0.05, 0.075, 0.1
+X = (np.arange(NX) + 0.5) * 0.0125
+
+
+def box():
+    a = np.zeros((NX, NZ))
+    a[:3, :2] = 1.0                    # alpha 1 below z = 0.05
+    a[3, :] = 1.0                      # full column up to the top node 0.1
+    a[4, :2], a[4, 2] = 1.0, 0.5       # half cell: surface at its centre 0.0625
+    a[5, 0], a[5, 1] = 1.0, 0.5        # 0.0375
+    a[6, 0] = 0.25                     # thin smear, never reaches 0.5
+    return a                           # column 7 empty
+
+
+H = [0.05, 0.05, 0.05, 0.1, 0.0625, 0.0375, 0.00625, 0.0]
+ZS = [0.05, 0.05, 0.05, 0.1, 0.0625, 0.0375, np.nan, np.nan]
+
+
+def test_pile_profile_of_a_box():
+    p = pile_profile(X, DZ, box())
+    np.testing.assert_array_equal(p["x"], X)
+    np.testing.assert_allclose(p["h"], H, rtol=0, atol=1e-16)
+    np.testing.assert_allclose(p["z_surface"], ZS, rtol=0, atol=1e-16)
+    # same with explicit nodes, a 3D slice, and cut cells (alpha is per open volume)
+    p2 = pile_profile(X, np.arange(NZ + 1) * DZ, np.stack([0 * box(), box()], axis=1),
+                      y_index=1)
+    np.testing.assert_allclose(p2["h"], H, rtol=0, atol=1e-16)
+    np.testing.assert_allclose(p2["z_surface"], ZS, rtol=0, atol=1e-16)
+    opn = np.ones((NX, NZ))
+    opn[0, 0] = 0.5
+    p3 = pile_profile(X, DZ, box(), open_frac=opn)
+    assert p3["h"][0] == pytest.approx(0.05 - 0.0125, abs=1e-16)
+    assert p3["z_surface"][0] == pytest.approx(0.05, abs=1e-16)
+    # linear interpolation between centres: 1 then 0.25 -> 2/3 of the way to the next centre
+    a = np.zeros((NX, NZ))
+    a[:, 0], a[:, 1] = 1.0, 0.25
+    assert pile_profile(X, DZ, a)["z_surface"][0] == pytest.approx(0.0125 + DZ / 1.5, abs=1e-16)
+    with pytest.raises(ValueError):
+        pile_profile(X, DZ, np.zeros((NX, 2, NZ)))
+
+
+def test_runout_and_height():
+    r, h = runout_and_height(pile_profile(X, DZ, box()))
+    assert r == X[6] and h == pytest.approx(0.1, abs=1e-16)
+    r, h = runout_and_height(pile_profile(X, DZ, box()), h_min_rel=0.1)
+    assert r == X[5]
+
+
+def test_profile_csv_round_trip(tmp_path):
+    p = pile_profile(X, DZ, box())
+    path = write_profile_csv(tmp_path / "out" / "profile.csv", p)
+    assert path.read_text().splitlines()[0] == "x,h,z_surface"
+    q = read_profile_csv(path)
+    for k in ("x", "h", "z_surface"):
+        np.testing.assert_array_equal(q[k], p[k])  # bit-exact, nan included
+
+
+def test_figures(tmp_path, case):
+    from slidewave.analysis import plots
+
+    _, _, alpha, f = case
+    edges, e = dissipation_by_lode(f["lode_angle"], f["dissipation"], 1.0, alpha > 0.5)
+    xn, zn = np.linspace(0, 0.1, NX + 1), np.linspace(0, 0.1, NZ + 1)
+    p = pile_profile(X, DZ, box())
+    out = [plots.plot_dissipation_histogram(tmp_path / "d.png", edges, {"run": e}),
+           plots.plot_field_map(tmp_path / "lode.png", xn, zn, f["lode_angle"], "Lode angle",
+                                "coolwarm", vmin=-30, vmax=30, label="deg"),
+           plots.plot_profile(tmp_path / "p.png", p, reference=(X, np.array(H)))]
+    for path in out:
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
