@@ -7,17 +7,10 @@ import jax
 import numpy as np
 import pytest
 
-from slidewave.analysis.granular import (
-    dissipation_by_lode,
-    granular_fields,
-    stress_ratio_extremes,
-)
-from slidewave.analysis.profile import (
-    pile_profile,
-    read_profile_csv,
-    runout_and_height,
-    write_profile_csv,
-)
+from slidewave.analysis.granular import (dissipation_by_lode, granular_fields,
+                                         stress_ratio_extremes)
+from slidewave.analysis.profile import (pile_profile, read_profile_csv, runout_and_height,
+                                        write_profile_csv)
 from slidewave.rheology.element_test import element_test
 
 PHI = 36.5

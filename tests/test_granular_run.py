@@ -60,3 +60,95 @@ def test_incline_bagnold_matches_analytic_mu_I_profile():
     # steadiness: the last ~200 steps (0.7 s) no longer change the profile
     assert abs(infos[-1].umax - infos[-200].umax) / infos[-1].umax < 1e-3
     assert np.max(np.abs(np.asarray(state.u[1]))) < 1e-8 * ux.max()
+
+
+def test_effective_pressure_total_minus_hydrostatic_is_buoyant_weight():
+    """II.35-36: a sand layer under 0.25 m of water at rest. With p_s = p_tot - rho_w g (z0 - z)
+    the effective pressure in the sand is its buoyant weight (rho_s - rho_w) g (z_top - z) plus
+    the weight of the 0.125 m of air above the water (p = 0 is at the top of the domain) to 1e-8,
+    and just that air weight in the water; p_s = p_tot (II.34) would carry the water column."""
+    from helpers import make_case
+
+    from slidewave.runner import build
+
+    sand = {"density": 1430.0, "viscosity": {"model": "drucker_prager", "phi": 36.5, "nu_min": 1e-4,
+                                             "nu_max": 1.0}}
+    case = make_case(
+        materials={**make_case().to_dict()["materials"], "sand": sand},
+        initial={"background": "air", "regions": [
+            {"component": "water", "shape": "below", "level": 0.375},
+            {"component": "sand", "shape": "below", "level": 0.125}]},
+        physics={"effective_pressure": "total_minus_hydrostatic", "pore_fluid": "water",
+                 "free_surface": [0.0, 0.375]},
+        boundaries={"y_hi": {"type": "open"}})
+    model, geom, state, comps = build(case)
+    z = model.grid.centers(1)
+    ps = np.asarray(model.effective_pressure(state.p))
+    g = 9.81
+    in_sand = z < 0.125
+    air = 1.0 * g * 0.125
+    exact = (1430.0 - 1000.0) * g * (0.125 - z[in_sand]) + air
+    assert np.max(np.abs(ps[:, in_sand] - exact)) < 1e-8 * exact.max()
+    water = (z > 0.125) & (z < 0.375)
+    assert np.max(np.abs(ps[:, water] - air)) < 1e-8 * exact.max()
+    total = np.asarray(state.p)[:, in_sand]
+    assert np.all(total - ps[:, in_sand] > 1000.0 * g * 0.25 * (1 - 1e-9))
+
+
+def _slide_lode_range(out, t_min=0.0):
+    """(min, max) Lode angle (deg) over the output times >= t_min, in flowing slide cells."""
+    from slidewave.io.vtk import read_pvd, read_vtr
+
+    lo, hi = np.inf, -np.inf
+    for t, path in read_pvd(out / "fields.pvd"):
+        if t < t_min:
+            continue
+        _, f = read_vtr(path)
+        m = (f["alpha.sand"] > 0.5) & (f["D_norm"] > 0.1)
+        if m.any():
+            lo, hi = min(lo, f["lode_angle"][m].min()), max(hi, f["lode_angle"][m].max())
+    return lo, hi
+
+
+def test_cylinder_collapse_a05_coarse(tmp_path):
+    """C2 (a = 1/2, Drucker-Prager) at dx = 8.3 mm with the granular analysis on: volume to
+    1e-10; a cylinder shows only negative Lode angles (sec. I.4.2) reaching triaxial compression;
+    the stress ratios reach the element-test values of Table I.1 in the compressive zones
+    (MC/DP 1.44, MN/DP 1.28; asserted > 1.35 and > 1.2, and never above them); most energy is
+    dissipated within [-5, 5] deg (Fig. I.17); runout r_inf / r0 = 1 + 1.24 a of Lube et al.
+    (2004) within 10 %."""
+    case = load_case(examples_dir() / "lube_cylinder_a05.toml", ["domain.cells=[60,24]"])
+    s = run_case(case, tmp_path, progress=False)
+    assert s["status"] == "completed"
+    v = s["volumes"]["sand"]
+    assert abs(v["final"] - v["initial"]) / v["initial"] < 1e-10
+    lo, hi = _slide_lode_range(tmp_path)
+    print(f"C2 a=1/2 coarse: Lode {lo:.1f}..{hi:.1f} deg, runout {s['probes']['runout']:.4f} m, "
+          f"height {s['probes']['height']:.4f} m, ratios {s['analysis']['stress_ratio_mc_dp']}, "
+          f"{s['analysis']['stress_ratio_mn_dp']}")
+    assert lo < -25.0 and hi < 5.0
+    a = s["analysis"]
+    assert 1.35 < a["stress_ratio_mc_dp"]["max"] <= 1.4403 + 1e-6
+    assert 1.2 < a["stress_ratio_mn_dp"]["max"] <= 1.2771 + 1e-6
+    e = np.asarray(a["dissipation_by_lode"]["energy_J"])
+    edges = np.asarray(a["dissipation_by_lode"]["edges_deg"])
+    central = (edges[:-1] >= -5.0) & (edges[1:] <= 5.0)
+    assert e[central].sum() / e.sum() > 0.7
+    r_lube = 0.2 * (1.0 + 1.24 * 0.5)
+    assert abs(s["probes"]["runout"] - r_lube) / r_lube < 0.10
+    assert (tmp_path / "analysis" / "pile_profile.csv").exists()
+
+
+def test_ring_collapse_spans_the_lode_range_coarse(tmp_path):
+    """C3 at dx = 8.3 mm for 0.3 s (before our inner front reaches the axis): the ring shows
+    both signs of the Lode angle, triaxial extension up to +30 deg where it converges (beyond
+    +25 asserted, which no cylinder shows) and compression outside (below -5 asserted). The
+    thesis' -30 deg appears in our runs only later, once the inner front has reached the axis
+    (at 144 x 48: -29.9 deg at t = 0.4 s), which the thesis says this ring does not do."""
+    case = load_case(examples_dir() / "ring_collapse.toml", ["domain.cells=[72,24]", "time.end=0.3",
+                                                             "output.every=0.05"])
+    s = run_case(case, tmp_path, progress=False)
+    assert s["status"] == "completed"
+    lo, hi = _slide_lode_range(tmp_path)
+    print(f"C3 coarse: Lode {lo:.1f}..{hi:.1f} deg")
+    assert lo < -5.0 and hi > 25.0

@@ -260,3 +260,22 @@ def test_probe_writer_csv_flush_and_restart(tmp_path):
         ProbeWriter(tmp_path, changed, restart_time=0.1)
     with pytest.raises(ValueError, match="unique"):
         ProbeWriter(tmp_path, _probes() + _probes()[:1])
+
+
+def test_extent_contiguous_ignores_detached_blobs():
+    """A pile from x = 0 to 0.3 m and a detached blob near 0.45 m on the base: the plain extent
+    reports the blob, contiguous = true the pile's edge (interpolated in the partial cell)."""
+    from slidewave.grid.mac import Grid
+    from slidewave.probes.core import ExtentProbe, longest_run_only
+
+    g = Grid((50, 10), (0.0, 0.0), (0.5, 0.1))
+    a = np.zeros(g.shape)
+    a[:30, :3] = 1.0
+    a[30, :3] = 0.5  # the crossing is at the centre of cell 30: x = 0.305
+    a[44:46, 0] = 0.8  # the blob
+    plain = ExtentProbe("r", g, "sand", 0, "max", at=(0.005,))
+    main = ExtentProbe("r", g, "sand", 0, "max", at=(0.005,), contiguous=True)
+    assert plain.value(a) > 0.45
+    assert abs(main.value(a) - 0.305) < 1e-12
+    line = np.array([[0.0, 0.9, 0.9, 0.2, 0.0, 0.7, 0.0]])
+    assert np.array_equal(longest_run_only(line, 0.5), [[0.0, 0.9, 0.9, 0.2, 0.0, 0.0, 0.0]])

@@ -74,13 +74,21 @@ def _materials(case, components):
             mu.append(float(spec["mu"]) if "mu" in spec else float(spec["nu"]) * float(m.density))
             models.append(None)
         else:
-            if case.physics.effective_pressure != "total":
-                raise SimulationError(
-                    "physics.effective_pressure: \"total_minus_hydrostatic\" (II.35-36) is not implemented yet; "
-                    "use \"total\" (II.34)")
             mu.append(float(model.nu_max) * float(m.density))  # only used where u is unknown
             models.append(model)
     return tuple(rho), tuple(mu), tuple(models)
+
+
+def hydrostatic_pore_pressure(case, grid: Grid):
+    """p_hs = rho_c g.(x - x0) where positive, else 0 (II.35), at cell centres (Pa); None for
+    effective_pressure = "total"."""
+    ph = case.physics
+    if ph.effective_pressure != "total_minus_hydrostatic":
+        return None
+    rho_c = float(case.materials[ph.pore_fluid].density)
+    xs = np.meshgrid(*[grid.centers(d) for d in range(grid.ndim)], indexing="ij")
+    depth = sum(float(gd) * (x - float(x0)) for gd, x, x0 in zip(case.gravity, xs, ph.free_surface))
+    return jnp.asarray(rho_c * np.maximum(depth, 0.0))
 
 
 def _shape_dict(s) -> dict:
@@ -131,7 +139,8 @@ def build(case):
     components = list(case.component_names)
     rho, mu, models = _materials(case, components)
     phys = Physics(rho=rho, mu=mu, gravity=tuple(float(g) for g in case.gravity), viscosity_models=models,
-                   effective_pressure=case.physics.effective_pressure)
+                   effective_pressure=case.physics.effective_pressure,
+                   p_hydrostatic=hydrostatic_pore_pressure(case, grid))
     t = case.time
     num = Numerics(cfl=t.cfl, dt_max=t.dt_max, dt_init=t.dt_init, viscous_cfl=t.viscous_cfl,
                    tol=case.solver.tol, viscous_tol=case.solver.viscous_tol, max_iter=case.solver.max_iter)
@@ -298,6 +307,15 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
     max_steps = max_steps or case.time.max_steps
     ckpt_path = out_dir / "checkpoint.npz"
     fields_fn = make_field_fn(model, components)
+    analysis = None
+    if case.output.analysis:
+        from .analysis.run import RunAnalysis, slide_index
+
+        try:
+            k_slide = slide_index(case, components)
+        except ValueError as e:
+            raise SimulationError(str(e)) from None
+        analysis = RunAnalysis(model, geom, components, k_slide)
 
     vol0 = np.asarray(model.volumes(state.alpha, geom))
     stats = _Stats()
@@ -314,6 +332,8 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
         vol0 = np.asarray(meta["vol0"])
         wall_prev = float(meta.get("wall_time_s", 0.0))
         restart_time = float(state.t)
+        if analysis is not None and "analysis" in meta:
+            analysis.load_meta(meta["analysis"])
     atomic_write_text(out_dir / "case.toml", case.to_toml())
 
     probes = [make_probe(p, grid, components) for p in case.probe_specs()]
@@ -338,7 +358,10 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
 
     def write_fields(s):
         f = _host(fields_fn(s, geom))
-        pvd.write(grid, vtk_select(f), float(s.t))
+        keep = vtk_select(f)
+        if analysis is not None:
+            keep.update(analysis.output_fields(s))
+        pvd.write(grid, keep, float(s.t))
         return f
 
     if not restart:
@@ -349,6 +372,8 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
     def save(s, status="running"):
         meta = {"stats": stats.to_meta(), "n_out": n_out, "vol0": vol0.tolist(), "status": status,
                 "wall_time_s": wall_prev + time.perf_counter() - wall0, "case": case.name}
+        if analysis is not None:
+            meta["analysis"] = analysis.to_meta()
         save_checkpoint(ckpt_path, _state_arrays(s), meta)
         pw.flush()
 
@@ -377,6 +402,8 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
             _check(info, state, new, model, int(state.step))
             state = new
             stats.add(info)
+            if analysis is not None:
+                analysis.step(state, info.dt)
             t = float(state.t)
             f = None
             if probe_every == 0.0 or t >= next_probe - 1e-12 or t >= t_end * (1 - 1e-12):
@@ -428,6 +455,8 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
         "probes": pw.final_values(),
         "cell_steps_per_s": grid.ncells * len(stats.dts) / stats.t_step if stats.t_step > 0 else None,
     }
+    if analysis is not None:
+        summary["analysis"] = analysis.finish(state, out_dir)
     write_summary(out_dir / "summary.json", summary)
     pw.close()
     if status == "failed":

@@ -5,18 +5,9 @@
 - ``profile``: pile thickness h(x), surface height z_s(x), runout and height, CSV output
 - ``plots``: PNG figures of the above (matplotlib imported lazily; not imported here)
 """
-from .granular import (
-           dissipation_by_lode,
-           dissipation_rate,
-           granular_fields,
-           stress_ratio_extremes,
-)
-from .profile import (
-           pile_profile,
-           read_profile_csv,
-           runout_and_height,
-           write_profile_csv,
-)
+from .granular import (dissipation_by_lode, dissipation_rate, granular_fields,
+                       stress_ratio_extremes)
+from .profile import pile_profile, read_profile_csv, runout_and_height, write_profile_csv
 
 __all__ = ["granular_fields", "dissipation_rate", "dissipation_by_lode", "stress_ratio_extremes",
            "pile_profile", "write_profile_csv", "read_profile_csv", "runout_and_height"]

@@ -519,6 +519,10 @@ class Physics(_Model):
     gravity: Vec | None = Field(None, description="one number per axis (m/s2); default -9.81 along the last axis")
     effective_pressure: Literal["total", "total_minus_hydrostatic"] = Field(
         "total", description='"total" (II.34) or "total_minus_hydrostatic" (II.35-36)')
+    pore_fluid: str | None = Field(None, description="material whose hydrostatic pressure is subtracted "
+                                                     "(total_minus_hydrostatic only)")
+    free_surface: Vec | None = Field(None, description="a point x0 on the free surface of the pore fluid, one number "
+                                                       "per axis (m), where p_hs = 0 (II.35)")
 
 
 class Time(_Model):
@@ -555,6 +559,11 @@ class Output(_Model):
     probe_every: float = Field(0.0, ge=0, description="interval >= 0 between probe samples (s); 0 = every step")
     checkpoint_minutes: float = Field(10.0, gt=0, description="wall-clock minutes > 0 between checkpoints")
     fields: StrList = Field(VTK_FIELDS, description="VTK fields from " + ", ".join(VTK_FIELDS))
+    analysis: bool = Field(False, description="true: granular analysis (Lode angle, stress ratios, dissipation, "
+                                              "shear bands in the VTK output; pile profile and dissipation by "
+                                              "Lode angle in DIR/analysis/)")
+    analysis_component: str | None = Field(None, description="the slide material the analysis is about; default "
+                                                             "the first granular (non-Newtonian) material")
 
     @model_validator(mode="after")
     def _check(self):
@@ -624,6 +633,8 @@ class ExtentProbe(_ProbeBase):
     at: float | Pair | None = Field(None, description="optional position on the other axes, in order: "
                                                        "a number in 2D, two numbers in 3D (m)")
     threshold: float = _THRESHOLD
+    contiguous: bool = Field(False, description="true: only the longest run of cells above threshold along each "
+                                                "line counts (detached blobs ignored)")
 
     @model_validator(mode="before")
     @classmethod
@@ -717,6 +728,13 @@ class Case(_Model):
                 raise _invalid(f"material {name!r} is not defined", name, allowed_mats, path)
 
         need_material(self.initial.background, "initial.background")
+        if self.output.analysis_component is not None:
+            need_material(self.output.analysis_component, "output.analysis_component")
+        elif self.output.analysis and all(m.viscosity.get("model", "newtonian") == "newtonian"
+                                          for m in self.materials.values()):
+            raise _invalid("the granular analysis needs a granular material", True,
+                           "a material with a non-Newtonian viscosity model, or analysis = false",
+                           "output.analysis")
         for i, r in enumerate(self.initial.regions):
             base = f"initial.regions.{i}"
             need_material(r.component, f"{base}.component")
@@ -762,6 +780,18 @@ class Case(_Model):
                         raise _invalid("range leaves the side", list(b.range),
                                        f"within [{lo:g}, {hi:g}] along axis {d}", f"{path}.range")
 
+        ph = self.physics
+        if ph.effective_pressure == "total_minus_hydrostatic":
+            if ph.pore_fluid is None:
+                raise _invalid("total_minus_hydrostatic needs the pore fluid", None, "a material name",
+                               "physics.pore_fluid")
+            if ph.pore_fluid not in self.materials:
+                raise _invalid(f"material {ph.pore_fluid!r} is not defined", ph.pore_fluid,
+                               ", ".join(self.materials), "physics.pore_fluid")
+            if ph.free_surface is None:
+                raise _invalid("total_minus_hydrostatic needs a point on the free surface", None,
+                               f"{n} numbers (m)", "physics.free_surface")
+            _need_len(ph.free_surface, n, "physics.free_surface")
         if self.physics.gravity is None or len(self.physics.gravity) != n:
             got = None if self.physics.gravity is None else list(self.physics.gravity)
             raise _invalid(f"needs {n} entries", got, f"{n} numbers (m/s2)", "physics.gravity")

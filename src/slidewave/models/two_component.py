@@ -85,6 +85,7 @@ class Physics:
     gravity: tuple[float, ...]
     viscosity_models: tuple = ()  # per component: None (Newtonian) or a rheology model
     effective_pressure: str = "total"
+    p_hydrostatic: object = None  # cell field p_hs (Pa) of II.35 for "total_minus_hydrostatic"
 
 
 @dataclass(frozen=True)
@@ -160,7 +161,7 @@ class Model:
 
         Newtonian components contribute their constant mu; granular ones (``viscosity_models``)
         rho_i nu_i(D, p_s) from the registered rheology, with D from the current velocity and the
-        effective pressure p_s = p_tot (II.34), truncated to [nu_min, nu_max] by the model.
+        effective pressure p_s of ``effective_pressure``, truncated to [nu_min, nu_max].
         The viscosity is lagged (evaluated at the start of the step, Picard), the stress implicit.
         """
         a = jnp.clip(self.full_fractions(alpha), 0.0, 1.0)
@@ -175,8 +176,15 @@ class Model:
                 L = velocity_gradient(self.grid, self.sides, u)
                 D = 0.5 * (L + jnp.swapaxes(L, -1, -2))
             rho_k = self.phys.rho[k]
-            eta = eta + a[k] * rho_k * model.nu(D, p, rho_k)
+            eta = eta + a[k] * rho_k * model.nu(D, self.effective_pressure(p), rho_k)
         return eta
+
+    def effective_pressure(self, p):
+        """p_s (Pa): the total pressure (II.34), or minus the pore fluid's hydrostatic pressure
+        p_hs = rho_c g.(x - x0) below its free surface x0 (II.35-36)."""
+        if self.phys.p_hydrostatic is None:
+            return p
+        return p - self.phys.p_hydrostatic
 
     # --- boundary values -------------------------------------------------------------
     def apply_inlets(self, u: tuple, t):

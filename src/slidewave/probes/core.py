@@ -297,8 +297,9 @@ class GaugeProbe(Probe):
 class ExtentProbe(Probe):
     type = "extent"
 
-    def __init__(self, name, grid, component, axis, mode="max", at=None, threshold=0.5):
+    def __init__(self, name, grid, component, axis, mode="max", at=None, threshold=0.5, contiguous=False):
         super().__init__(name)
+        self.contiguous = bool(contiguous)
         self.grid = grid
         self.component = component
         self.key = f"alpha.{component}"
@@ -318,6 +319,8 @@ class ExtentProbe(Probe):
             prof = self._interp(a)  # (1, n_axis)
         else:
             prof = np.moveaxis(a, self.axis, -1)
+        if self.contiguous:
+            prof = longest_run_only(prof, self.threshold)
         pos = _crossing(prof, self.grid.centers(self.axis), self.grid.dx[self.axis],
                         self.threshold, self.mode)
         if np.all(np.isnan(pos)):
@@ -328,6 +331,28 @@ class ExtentProbe(Probe):
         v = self.value(self._get(fields, self.key))
         self.final_value = v
         return [[float(t), v]]
+
+
+def longest_run_only(prof: np.ndarray, threshold: float) -> np.ndarray:
+    """Zero every cell of each line (last axis) outside its longest run of cells >= threshold.
+
+    A runout measured this way ignores detached blobs (droplets, a film that broke off ahead of
+    the pile): the extent is the end of the main body along the line.
+    """
+    flat = prof.reshape(-1, prof.shape[-1])
+    out = np.zeros_like(flat)
+    for k, line in enumerate(flat):  # host side, one line per probe sample: cheap
+        on = np.concatenate([[0], (line >= threshold).astype(int), [0]])
+        edges = np.flatnonzero(np.diff(on))
+        if edges.size == 0:
+            continue
+        starts, ends = edges[::2], edges[1::2]
+        j = int(np.argmax(ends - starts))
+        lo, hi = starts[j], ends[j]
+        # keep the partial cells on either side of the run: the crossing interpolates into them
+        lo, hi = max(lo - 1, 0), min(hi + 1, line.size)
+        out[k, lo:hi] = line[lo:hi]
+    return out.reshape(prof.shape)
 
 
 class IntegralProbe(Probe):
@@ -358,7 +383,7 @@ _ALLOWED = {
     "point": {"at", "fields", "vectors"},
     "gauge": {"x", "component", "level", "threshold", "max_droplet_cells"},
     "line": {"start", "end", "n", "fields", "vectors"},
-    "extent": {"component", "axis", "mode", "at", "threshold"},
+    "extent": {"component", "axis", "mode", "at", "threshold", "contiguous"},
     "integral": {"component"},
 }
 PROBE_TYPES = tuple(_ALLOWED)
@@ -499,6 +524,9 @@ def make_probe(spec: Mapping[str, Any], grid, components: list[str]) -> Probe:
         thr = s.number("threshold", 0.5)
         if not 0.0 < thr < 1.0:
             raise s.err("threshold", f"must be in (0, 1), got {thr}")
-        return ExtentProbe(name, grid, comp, axis, mode, at, thr)
+        contiguous = spec.get("contiguous", False)
+        if not isinstance(contiguous, bool):
+            raise s.err("contiguous", f"must be true or false, got {contiguous!r}")
+        return ExtentProbe(name, grid, comp, axis, mode, at, thr, contiguous)
     # integral
     return IntegralProbe(name, grid, s.component())
