@@ -1,0 +1,519 @@
+"""Granular collapses of Papers I and II: the three yield criteria on the cylinder (a = 1/2, 2) and
+ring collapses (Figs. I.6-I.17), and the grid, time-step, nu_max and base-friction sensitivity
+and the run time of the subaerial collapse C4 (Figs. II.16-II.21, sec. II.3.1).
+
+    .venv/bin/python validation/collapses.py [--quick] [--only NAME[,NAME]] [--out DIR] [--force]
+
+NAME: criteria_a05 criteria_a2 criteria_ring dissipation shear_bands grid_c4 grid_a05 timestep
+thesis_mode nu_max smooth_base c4_timing (dissipation / shear_bands reuse the criteria runs).
+Writes validation/collapses.md (every measured number and one PASS / FAIL / INFO line per claim)
+and validation/collapses_*.png. Runs go to DIR/<name> (default validation/runs/collapses); a run
+whose summary.json says "completed" for the same case.toml is reused unless --force.
+
+Cost (estimated from trial runs of 0.05-0.1 s and the thesis_mode --quick run on 2 otherwise
+idle cores): a step costs ~7 ms at 48x20-80x32, ~20 ms at 120x48, 96x72 and 144x48, ~45 ms at
+C4 144x56; a compile 3 s with a warm JAX cache, 10-40 s cold. --quick has 22 distinct runs:
+~9000 steps (~2.5 min) plus the 48000 steps of thesis_mode's viscous CFL runs (`--quick --only
+thesis_mode` took 5.3 min), ~2 min of output and set-up and 1-10 min of compiling:
+about 11-20 min in all. With other work on the same 2 cores the
+per-step cost rose 5-50x (C4 48x20: 60-550 ms/step against two busy loops, with or without
+single-threaded XLA), so time it on a quiet machine. The full mode was not run; from the same
+costs scaled by cell count it is roughly 40-90 min (the nine criteria runs at ~40000 cells
+dominate; C4 at 288x112 is ~1500 steps). In --quick, C4 in thesis_mode ends at
+QUICK_C4_THESIS_END = 0.5 s instead of 0.8 s (viscous_cfl = 1 needs dt ~ 2.6e-5 s there).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from slidewave import examples_dir
+from slidewave.analysis.profile import pile_profile, read_profile_csv, runout_and_height
+from slidewave.io.case import load_case
+from slidewave.io.vtk import read_pvd, read_vtr
+from slidewave.runner import run_case
+
+HERE = Path(__file__).parent
+CASES = {"a05": ("lube_cylinder_a05", 0.1), "a2": ("lube_cylinder_a2", 0.2),  # example, h0 [m]
+         "ring": ("ring_collapse", 0.1), "c4": ("balmforth_kerswell", 0.1)}
+CRITERIA = {"DP": "drucker_prager", "MC": "mohr_coulomb", "MN": "matsuoka_nakai"}
+GRIDS = {  # name: (full, quick); cells must be multiples of 4 (so 80x32, not 90x36)
+    "a05": ([300, 120], [120, 48]), "a2": ([240, 180], [96, 72]), "ring": ([360, 120], [144, 48]),
+    "grid_c4": ([[96, 40], [192, 80], [288, 112]], [[48, 20], [96, 40], [144, 56]]),
+    "grid_a05": ([[120, 48], [200, 80], [300, 120]], [[60, 24], [80, 32], [120, 48]]),
+    "coarse_c4": ([96, 40], [48, 20]), "coarse_a05": ([120, 48], [60, 24]),
+    "thesis_c4": ([48, 20], [48, 20]), "thesis_a05": ([60, 24], [60, 24]),
+    "timing_c4": ([288, 112], [96, 40])}
+QUICK_C4_THESIS_END = 0.5
+THESIS_C4_HOURS, THESIS_C4_CORES, OUR_CORES = 6.9, 8, 2
+MIN_RATE = 0.1  # 1/s: cells slower than this are not "within the slide that moves"
+S = {"quick": False, "out": HERE / "runs" / "collapses", "force": False}
+RUNS: dict = {}  # name -> Run
+
+
+def G(key):
+    return GRIDS[key][1 if S["quick"] else 0]
+
+
+# ----------------------------------------------------------------------------------------------
+# runs and measurements
+# ----------------------------------------------------------------------------------------------
+@dataclass
+class Run:
+    name: str
+    out: Path
+    s: dict
+    case: object
+    cached: bool
+
+    @property
+    def probe(self):
+        return {k: (np.nan if v is None else v) for k, v in self.s["probes"].items()}
+
+    def cols(self):
+        dx = "×".join(f"{1000 * d:.2f}" for d in self.case.grid().dx)
+        return [f"{self.s['cells'][0]}×{self.s['cells'][1]}", dx, str(self.s["steps"]), f"{self.s['wall_time_s']:.0f}"]
+
+
+RUN_COLS = ["cells", "dx mm", "steps", "wall s"]
+
+
+@dataclass
+class Claim:
+    name: str
+    value: str
+    target: str
+    passed: bool | None
+
+    def line(self):
+        verdict = {True: "PASS", False: "FAIL", None: "INFO"}[self.passed]
+        return f"- **{verdict}** {self.name}: {self.value} (target: {self.target})"
+
+
+@dataclass
+class Section:
+    title: str
+    header: list
+    rows: list = field(default_factory=list)
+    claims: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+
+    def lines(self):
+        out = [f"## {self.title}", ""] + [x for n in self.notes for x in (n, "")]
+        if self.rows:
+            out += ["| " + " | ".join(self.header) + " |", "|---" * len(self.header) + "|"]
+            out += ["| " + " | ".join(str(c) for c in r) + " |" for r in self.rows]
+            out.append("")
+        return out + [c.line() for c in self.claims] + [""]
+
+
+def run(name, key, overrides=()) -> Run:
+    """load_case + run_case into OUT/name, reusing a completed run with the same case.toml."""
+    if name in RUNS:
+        return RUNS[name]
+    out = S["out"] / name
+    case = load_case(examples_dir() / f"{CASES[key][0]}.toml", list(overrides))
+    done = out / "summary.json"
+    cached = (not S["force"] and done.exists() and (out / "case.toml").exists()
+              and (out / "case.toml").read_text() == case.to_toml()
+              and json.loads(done.read_text()).get("status") == "completed")
+    if cached:
+        s = json.loads(done.read_text())
+    else:
+        print(f"  running {name} ...", flush=True)
+        s = run_case(case, out, progress=False)
+    print(f"  {name}: {s['steps']} steps, {s['wall_time_s']:.0f} s{' (cached)' if cached else ''}", flush=True)
+    RUNS[name] = Run(name, out, s, case, cached)
+    return RUNS[name]
+
+
+def cells_ov(cells):
+    return [f"domain.cells=[{cells[0]},{cells[1]}]"]
+
+
+def tag(key, cells, t):
+    return f"{key}_{cells[0]}x{cells[1]}_{t}"
+
+
+def crit_run(key, cells, crit="DP", extra=(), extra_tag=""):
+    visc = f'materials.sand.viscosity={{model="{CRITERIA[crit]}", phi=36.5, nu_min=1e-5, nu_max=1.0}}'
+    return run(tag(key, cells, crit + extra_tag), key, cells_ov(cells) + [visc] + list(extra))
+
+
+def c4_run(cells, t="base", extra=()):
+    return run(tag("c4", cells, t), "c4", cells_ov(cells) + list(extra))
+
+
+def frame(r: Run, t=None):
+    """(time, node coordinates, fields) of the VTK frame nearest t (the last one for None)."""
+    entries = read_pvd(r.out / "fields.pvd")
+    tt, path = entries[-1] if t is None else min(entries, key=lambda e: abs(e[0] - t))
+    coords, f = read_vtr(path)
+    return tt, coords, f
+
+
+def profile(r: Run, t=None):
+    csv = r.out / "analysis" / "pile_profile.csv"
+    if t is None and csv.exists():
+        return read_profile_csv(csv)
+    _, (xn, zn), f = frame(r, t)
+    return pile_profile(0.5 * (xn[1:] + xn[:-1]), zn, f["alpha.sand"])
+
+
+def main_body(p):
+    """(z_s, h) with no surface as 0 and everything outside the main pile (the longest run of
+    columns with h > 1 % of max h, one column added each side) zeroed: detached drops are left out."""
+    z, h = np.nan_to_num(p["z_surface"]), np.asarray(p["h"], dtype=float)
+    on = np.concatenate([[0], (h > 0.01 * h.max()).astype(int), [0]])
+    edges = np.flatnonzero(np.diff(on))
+    if edges.size == 0:
+        return np.zeros_like(z), np.zeros_like(h)
+    j = int(np.argmax(edges[1::2] - edges[::2]))
+    keep = np.zeros(h.size, bool)
+    keep[max(edges[2 * j] - 1, 0):edges[2 * j + 1] + 1] = True
+    return np.where(keep, z, 0.0), np.where(keep, h, 0.0)
+
+
+def shape_diff(p, ref, h0):
+    """(max |z_s - z_s,ref| / h0, sum |h - h_ref| / sum h_ref) of the main piles on the columns
+    of ref (p interpolated there if its grid differs)."""
+    (za, ha), (zb, hb) = main_body(p), main_body(ref)
+    if p["x"].shape != ref["x"].shape or not np.allclose(p["x"], ref["x"]):
+        za, ha = np.interp(ref["x"], p["x"], za), np.interp(ref["x"], p["x"], ha)
+    return float(np.max(np.abs(za - zb)) / h0), float(np.abs(ha - hb).sum() / hb.sum())
+
+
+def lode_range(r: Run, t=None):
+    """(time, min, max Lode angle [deg], cells) over slide cells with ||D|| > MIN_RATE."""
+    tt, _, f = frame(r, t)
+    m = (f["alpha.sand"] > 0.5) & (f["D_norm"] > MIN_RATE)
+    th = f["lode_angle"][m]
+    return tt, (float(th.min()) if th.size else np.nan), (float(th.max()) if th.size else np.nan), int(m.sum())
+
+
+def settle_time(r: Run, tol=1e-3):
+    """Time after which the runout probe stays within tol [m] of its final value."""
+    d = np.loadtxt(r.out / "probes" / "runout.csv", delimiter=",", skiprows=1, ndmin=2)
+    off = np.flatnonzero(~(np.abs(d[:, 1] - d[-1, 1]) < tol))
+    return float(d[off[-1] + 1, 0]) if off.size else float(d[0, 0])
+
+
+def rel(a, b):
+    return abs(a - b) / abs(b)
+
+
+def pct(x):
+    return f"{100 * x:.2f} %"
+
+
+def f3(x):
+    return "nan" if x is None or not np.isfinite(x) else f"{x:.4g}"
+
+
+def plot_profiles(fname, curves, title, xlabel="x (r) [m]"):
+    """curves: (label, profile, matplotlib style kwargs); draws z_surface."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    for label, p, kw in curves:
+        ax.plot(p["x"], np.nan_to_num(p["z_surface"]), label=label, **kw)
+    ax.set(xlabel=xlabel, ylabel="surface z_s [m]", title=title)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(HERE / f"collapses_{fname}.png", dpi=120)
+    plt.close(fig)
+
+
+# ----------------------------------------------------------------------------------------------
+# experiments
+# ----------------------------------------------------------------------------------------------
+def criteria(key, fig):
+    cells, h0 = G(key), CASES[key][1]
+    runs = {c: crit_run(key, cells, c) for c in CRITERIA}
+    sec = Section(f"{key}: Drucker-Prager, Mohr-Coulomb, Matsuoka-Nakai ({fig})",
+                  ["criterion"] + RUN_COLS + ["runout m", "height m"] + (["inner front m"] if key == "ring" else [])
+                  + ["profile runout m", "max dz/h0 vs DP", "L1(h) vs DP", "max MC/DP", "max MN/DP"]
+                  + [f"Lode min/max deg, t={t} (cells)" for t in ("0.1", "0.2", "end")])
+    prof = {c: profile(r) for c, r in runs.items()}
+    diffs, lodes = {}, {}
+    for c, r in runs.items():
+        pr, a = r.probe, r.s["analysis"]
+        diffs[c] = shape_diff(prof[c], prof["DP"], h0)
+        lodes[c] = [lode_range(r, t) for t in (0.1, 0.2, None)]
+        sec.rows.append([c] + r.cols() + [f3(pr["runout"]), f3(pr["height"])]
+                        + ([f3(pr["inner_front"])] if key == "ring" else [])
+                        + [f3(runout_and_height(prof[c])[0]), pct(diffs[c][0]), pct(diffs[c][1]),
+                           f3(a["stress_ratio_mc_dp"]["max"]), f3(a["stress_ratio_mn_dp"]["max"])]
+                        + [f"{lo:.1f} / {hi:.1f} ({n} at {tt:g} s)" for tt, lo, hi, n in lodes[c]])
+    d_mc_mn = shape_diff(prof["MC"], prof["MN"], h0)
+    sec.notes.append(f"Profiles z_s(r) at the end (t = {runs['DP'].s['sim_time_s']:g} s) from analysis/pile_profile.csv; "
+                     f"dz = z_s - z_s,DP over h0 = {h0} m, L1(h) = sum|h - h_DP| / sum h_DP over the columns. "
+                     f"MC vs MN: max dz/h0 {pct(d_mc_mn[0])}, L1(h) {pct(d_mc_mn[1])}. Lode angles over slide cells "
+                     f"with ||D|| > {MIN_RATE} 1/s; stress ratios: extremes over all output times (moving cells).")
+    worst = max(diffs["MC"][0], diffs["MN"][0])
+    if key == "a2":
+        sec.claims.append(Claim("largest shape difference DP vs MC/MN", pct(worst), "about 5 % (2.5-10 %)", 0.025 <= worst <= 0.10))
+        sec.claims.append(Claim("MC and MN closer to each other than to DP", f"MC-MN {pct(d_mc_mn[0])} vs DP {pct(min(diffs['MC'][0], diffs['MN'][0]))}",
+                                "MC, MN overlap, DP visibly different", d_mc_mn[0] < min(diffs["MC"][0], diffs["MN"][0])))
+    else:
+        sec.claims.append(Claim("shapes MC, MN vs DP (max dz/h0)", f"MC {pct(diffs['MC'][0])}, MN {pct(diffs['MN'][0])}", "< 1 %", worst < 0.01))
+    for ratio, target in (("mc_dp", 1.40), ("mn_dp", 1.25)):
+        v = float(np.nanmax([r.s["analysis"][f"stress_ratio_{ratio}"]["max"] or np.nan for r in runs.values()]))
+        sec.claims.append(Claim(f"max stress ratio {ratio.upper().replace('_', '/')}", f3(v), f"~{target} (±5 %)",
+                                None if key == "ring" else bool(abs(v / target - 1) <= 0.05)))
+    lo = min((x[1] for c in lodes for x in lodes[c] if np.isfinite(x[1])), default=np.nan)
+    hi = max((x[2] for c in lodes for x in lodes[c] if np.isfinite(x[2])), default=np.nan)
+    if key == "ring":
+        sec.claims.append(Claim("Lode angle range (t = 0.1, 0.2, end)", f"{lo:.1f} ... {hi:.1f} deg", "-30 ... 30 deg (min <= -25, max >= 25)", lo <= -25 and hi >= 25))
+    else:
+        sec.claims.append(Claim("only negative Lode angles (t = 0.1, 0.2, end)", f"{lo:.1f} ... {hi:.1f} deg", "[-30, 0] deg (max <= 1 deg)", hi <= 1.0))
+    colours = {"DP": "tab:blue", "MC": "tab:red", "MN": "tab:green"}
+    curves = [("initial", profile(runs["DP"], 0.0), {"color": "0.6", "lw": 0.8})]
+    for c, r in runs.items():
+        for t, ls in ((0.1, ":"), (0.2, "-."), (None, "--")):
+            lab = f"{c} t={'end' if t is None else t}"
+            curves.append((lab, profile(r, t), {"color": colours[c], "ls": ls}))
+    plot_profiles(f"criteria_{key}", curves, f"{key} {cells[0]}x{cells[1]}: pile profiles ({fig})")
+    return sec
+
+
+def criteria_a05():
+    return criteria("a05", "Figs. I.6-I.8")
+
+
+def criteria_a2():
+    return criteria("a2", "Figs. I.9-I.11")
+
+
+def criteria_ring():
+    return criteria("ring", "Figs. I.13-I.15")
+
+
+def dissipation():
+    from slidewave.analysis.plots import plot_dissipation_histogram
+
+    sec = Section("Dissipated energy over the Lode angle (Fig. I.17)", ["run"] + RUN_COLS + ["total J", "fraction in [-5, 5] deg"])
+    curves, frac = {}, {}
+    for key in ("a05", "ring", "a2"):
+        for c in CRITERIA:
+            r = crit_run(key, G(key), c)
+            d = r.s["analysis"]["dissipation_by_lode"]
+            e, edges = np.asarray(d["energy_J"]), np.asarray(d["edges_deg"])
+            inside = (edges[:-1] >= -5 - 1e-9) & (edges[1:] <= 5 + 1e-9)
+            frac[key, c] = float(e[inside].sum() / e.sum())
+            curves[f"{key} {c}"] = e
+            sec.rows.append([r.name] + r.cols() + [f"{e.sum():.4g}", pct(frac[key, c])])
+    plot_dissipation_histogram(HERE / "collapses_dissipation.png", edges, curves)
+    low = min(frac[k, c] for k in ("a05", "ring") for c in CRITERIA)
+    high = max(frac["a2", c] for c in CRITERIA)
+    sec.claims.append(Claim("low collapses (a05, ring): energy in [-5, 5] deg", f"min {pct(low)}", "almost all (>= 80 %)", low >= 0.8))
+    sec.claims.append(Claim("tall cylinder a2 dissipates less near 0 deg", f"a2 max {pct(high)} vs low min {pct(low)}", "less than the low cases", high < low))
+    return sec
+
+
+def shear_bands():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+
+    sec = Section("Shear bands at t = 0.2 s, DP (Fig. I.16)", ["run"] + RUN_COLS + ["t s", "cells 1 (band)", "2 (Lode~0)", "3 (both)", "bands with Lode~0"])
+    fig, axes = plt.subplots(3, 1, figsize=(7, 8), layout="constrained")
+    cmap = ListedColormap(["white", "tab:blue", "tab:red", "purple"])
+    share = {}
+    for ax, key in zip(axes, ("a05", "ring", "a2")):
+        r = crit_run(key, G(key), "DP")
+        t, (xn, zn), f = frame(r, 0.2)
+        b = np.rint(f["band_class"]).astype(int)
+        n = [int((b == k).sum()) for k in range(4)]
+        share[key] = n[3] / max(n[1] + n[3], 1)
+        sec.rows.append([r.name] + r.cols() + [f"{t:g}", n[1], n[2], n[3], pct(share[key])])
+        m = ax.pcolormesh(xn, zn, b.T, cmap=cmap, vmin=-0.5, vmax=3.5, shading="flat")
+        ax.set(aspect="equal", ylim=(0, min(zn[-1], 2.2 * CASES[key][1])), title=f"{key} DP t={t:g} s", xlabel="r [m]", ylabel="z [m]")
+    fig.colorbar(m, ax=axes, ticks=[0, 1, 2, 3], label="0 none, 1 ||D||>1/s, 2 |Lode|<=5, 3 both")
+    fig.savefig(HERE / "collapses_shear_bands.png", dpi=120)
+    plt.close(fig)
+    sec.notes.append("band_class from the VTK field: 1 = shear band (||D|| > 1 1/s), 2 = |Lode| <= 5 deg, 3 = both. "
+                     "'bands with Lode~0' = cells 3 / (cells 1 + cells 3).")
+    sec.claims.append(Claim("shear bands of the low collapses lie at Lode ~ 0, less so for a = 2",
+                            f"a05 {pct(share['a05'])}, ring {pct(share['ring'])}, a2 {pct(share['a2'])}",
+                            "a05 and ring > a2 (sec. I.5)", min(share["a05"], share["ring"]) > share["a2"]))
+    return sec
+
+
+def grid(name, runs, label, h0):
+    sec = Section(f"Grid sensitivity: {label}", ["run"] + RUN_COLS + ["runout m", "height m", "max dz/h0 vs finest"])
+    prof = [profile(r) for r in runs]
+    for r, p in zip(runs, prof):
+        sec.rows.append([r.name] + r.cols() + [f3(r.probe["runout"]), f3(r.probe["height"]), pct(shape_diff(p, prof[-1], h0)[0])])
+    ch = rel(runs[-2].probe["runout"], runs[-1].probe["runout"])
+    sec.claims.append(Claim("runout change between the two finest grids", pct(ch), "< 1 %", ch < 0.01))
+    plot_profiles(name, [(r.name, p, {}) for r, p in zip(runs, prof)], f"{label}: final profiles")
+    return sec
+
+
+def grid_c4():
+    return grid("grid_c4", [c4_run(c) for c in G("grid_c4")], "C4 Balmforth & Kerswell (Fig. II.17)", 0.1)
+
+
+def grid_a05():
+    return grid("grid_a05", [crit_run("a05", c) for c in G("grid_a05")], "C2 a = 1/2, DP", 0.1)
+
+
+def pair_rows(sec, a, b, h0):
+    """Rows for two runs A (reference) and B of the same case; returns (runout change, shape diff)."""
+    d = shape_diff(profile(b), profile(a), h0)
+    for r in (a, b):
+        sec.rows.append([r.name] + r.cols() + [f3(r.probe["runout"]), f3(r.probe["height"]), f"{r.s['dt']['mean']:.3g}",
+                         f3(r.s["cfl"]["max"]), f3(r.s["viscous_cfl"]["max"])])
+    sec.rows.append(["second / first", "", "", f"×{b.s['steps'] / a.s['steps']:.2f}", f"×{b.s['wall_time_s'] / a.s['wall_time_s']:.2f}",
+                     f"change {pct(rel(b.probe['runout'], a.probe['runout']))}", f"dz/h0 {pct(d[0])}, L1(h) {pct(d[1])}", "", "", ""])
+    return rel(b.probe["runout"], a.probe["runout"]), d
+
+
+PAIR_COLS = RUN_COLS + ["runout m", "height m", "mean dt s", "max CFL", "max viscous CFL"]
+PAIR_NOTE = ("Per pair, the third row gives the step and wall-time ratios of the second run to the first, the "
+             "runout change and the final shape difference (max |dz| / 0.1 m, L1(h)) against the first. "
+             "Shape differences everywhere compare the main piles (longest run of columns with h > 1 % of max h).")
+
+
+def timestep():
+    sec = Section("Time step: CFL 0.5 vs 0.05 (Fig. II.19)", ["run"] + PAIR_COLS, notes=[PAIR_NOTE])
+    pairs = [("C4", c4_run(G("coarse_c4")), c4_run(G("coarse_c4"), "cfl0.05", ["time.cfl=0.05"]), 0.1),
+             ("a05 DP", crit_run("a05", G("coarse_a05")), crit_run("a05", G("coarse_a05"), "DP", ["time.cfl=0.05"], "_cfl0.05"), 0.1)]
+    for label, a, b, h0 in pairs:
+        ch, d = pair_rows(sec, a, b, h0)
+        sec.claims.append(Claim(f"{label}: runout change CFL 0.5 -> 0.05", f"{pct(ch)} (shape {pct(d[0])})", "< 1 %", ch < 0.01))
+    plot_profiles("timestep", [(r.name, profile(r), {}) for _, a, b, _ in pairs for r in (a, b)], "CFL 0.5 vs 0.05: final profiles")
+    return sec
+
+
+def thesis_mode():
+    end, t = ([f"time.end={QUICK_C4_THESIS_END}"], f"_end{QUICK_C4_THESIS_END}") if S["quick"] else ([], "")
+    sec = Section("Thesis-style time steps: viscous CFL <= 1 vs convective CFL only", ["run"] + PAIR_COLS, notes=[PAIR_NOTE])
+    if S["quick"]:
+        sec.notes.append(f"--quick: C4 ends at t = {QUICK_C4_THESIS_END} s in both modes (viscous CFL 1 multiplies the steps).")
+    pairs = [("C4", c4_run(G("thesis_c4"), "base" + t, end), c4_run(G("thesis_c4"), "vcfl1" + t, end + ["time.viscous_cfl=1"])),
+             ("a05 DP", crit_run("a05", G("thesis_a05")), crit_run("a05", G("thesis_a05"), "DP", ["time.viscous_cfl=1"], "_vcfl1"))]
+    for label, a, b in pairs:
+        ch, d = pair_rows(sec, a, b, 0.1)
+        sec.claims.append(Claim(f"{label}: steps with viscous CFL 1 / default", f"{b.s['steps']} / {a.s['steps']} = {b.s['steps'] / a.s['steps']:.1f}; "
+                                f"wall {b.s['wall_time_s']:.0f} / {a.s['wall_time_s']:.0f} s", "report (thesis dt ~ 1e-6-3e-6 s)", None))
+        sec.claims.append(Claim(f"{label}: final pile difference (max dz/h0)", f"{pct(d[0])} (runout {pct(ch)})", "< 1 %", d[0] < 0.01))
+    plot_profiles("thesis_mode", [(r.name, profile(r), {}) for _, a, b in pairs for r in (a, b)], "viscous CFL 1 vs default")
+    return sec
+
+
+def nu_max():
+    sec = Section("nu_max of the mu(I) viscosity, C4 (Fig. II.16)", ["run"] + RUN_COLS + ["nu_max m2/s", "runout m", "height m", "profile height m"])
+    runs = []
+    for x in (1.0, 0.1, 0.01):
+        ov = [] if x == 1.0 else [('materials.sand.viscosity={model="mu_I", mu1=0.595, mu2=0.895, I0=0.25, d=1e-3, '
+                                   f'rho_s=1430.0, nu_min=1e-4, nu_max={x}}}')]
+        r = c4_run(G("coarse_c4"), "base" if x == 1.0 else f"numax{x:g}", ov)
+        runs.append(r)
+        sec.rows.append([r.name] + r.cols() + [x, f3(r.probe["runout"]), f3(r.probe["height"]), f3(runout_and_height(profile(r))[1])])
+    ro, hh = [r.probe["runout"] for r in runs], [r.probe["height"] for r in runs]
+    sec.claims.append(Claim("lower nu_max: longer runout", " > ".join(f3(v) for v in ro[::-1]), "runout(0.01) > runout(0.1) > runout(1)", ro[2] > ro[1] > ro[0]))
+    sec.claims.append(Claim("lower nu_max: flatter pile", " < ".join(f3(v) for v in hh[::-1]), "height(0.01) < height(0.1) < height(1)", hh[2] < hh[1] < hh[0]))
+    plot_profiles("nu_max", [(f"nu_max {x}", profile(r), {}) for x, r in zip((1.0, 0.1, 0.01), runs)], "C4: nu_max")
+    return sec
+
+
+def smooth_base():
+    sec = Section("Smooth base mu_wall = 0.317 vs no-slip, C4 (Fig. II.21)", ["run"] + RUN_COLS + ["runout m", "height m"])
+    a, b = c4_run(G("coarse_c4")), c4_run(G("coarse_c4"), "noslip", ['boundaries.y_lo={type="no_slip"}'])
+    for r in (a, b):
+        sec.rows.append([r.name] + r.cols() + [f3(r.probe["runout"]), f3(r.probe["height"])])
+    sec.claims.append(Claim("smooth base runs out further", f"{f3(a.probe['runout'])} m vs no-slip {f3(b.probe['runout'])} m "
+                            f"({pct(rel(a.probe['runout'], b.probe['runout']))})", "runout longer with mu_wall (sec. II.3.3)", a.probe["runout"] > b.probe["runout"]))
+    plot_profiles("smooth_base", [("mu_wall 0.317", profile(a), {}), ("no-slip", profile(b), {})], "C4: base friction")
+    return sec
+
+
+def c4_timing():
+    sec = Section("Run time and end of the collapse", ["run"] + RUN_COLS + ["compile s", "step s", "mean dt s", "ms / step", "settled at s"])
+    c4, a05 = c4_run(G("timing_c4")), crit_run("a05", G("a05"))
+    for r in (c4, a05):
+        s = r.s
+        sec.rows.append([r.name] + r.cols() + [f"{s['compile_time_s']:.1f}", f"{s['step_time_s']:.0f}", f"{s['dt']['mean']:.3g}",
+                         f"{1000 * s['step_time_s'] / s['steps']:.1f}", f"{settle_time(r):.3f}"])
+    ours = c4.s["wall_time_s"] / 3600 * OUR_CORES
+    thesis = THESIS_C4_HOURS * THESIS_C4_CORES
+    sec.notes.append(f"{os.cpu_count()} CPUs visible. Core-hours assume {OUR_CORES} cores for our runs"
+                     + (" (--quick: C4 is not at the thesis resolution, the ratio is not comparable)." if S["quick"] else "."))
+    sec.claims.append(Claim(f"C4 {c4.s['cells'][0]}x{c4.s['cells'][1]}, {c4.s['sim_time_s']:g} s: core-hours thesis / ours",
+                            f"{thesis:.1f} / {ours:.3f} = {thesis / ours:.0f}x (wall {c4.s['wall_time_s']:.0f} s, {c4.s['steps']} steps, "
+                            f"mean dt {c4.s['dt']['mean']:.3g} s vs ~3e-6 s)", "6.9 h on 8 cores at 288x112", None))
+    sec.claims.append(Claim(f"a05 {a05.s['cells'][0]}x{a05.s['cells'][1]}: steps", f"{a05.s['steps']} (mean dt {a05.s['dt']['mean']:.3g} s, "
+                            f"wall {a05.s['wall_time_s']:.0f} s)", "thesis dt ~ 1e-6 s, i.e. ~5e5 steps for 0.5 s", None))
+    for label, r, target, lo, hi in (("C4", c4, "about 0.4 s", 0.3, 0.5), ("a05", a05, "about 0.35 s", 0.25, 0.45)):
+        ts = settle_time(r)
+        sec.claims.append(Claim(f"{label}: runout within 1 mm of its final value after", f"{ts:.3f} s", f"{target} ({lo}-{hi} s)", lo <= ts <= hi))
+    return sec
+
+
+EXPERIMENTS = {f.__name__: f for f in (criteria_a05, criteria_a2, criteria_ring, dissipation, shear_bands, grid_c4, grid_a05,
+                                      timestep, thesis_mode, nu_max, smooth_base, c4_timing)}
+
+
+def shown(path):
+    try:
+        return Path(path).resolve().relative_to(HERE.resolve().parent)
+    except ValueError:
+        return path
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="coarse grids, same logic")
+    ap.add_argument("--only", default="", help="comma-separated experiments: " + ", ".join(EXPERIMENTS))
+    ap.add_argument("--out", type=Path, default=S["out"], help="folder of the run folders")
+    ap.add_argument("--force", action="store_true", help="re-run even where a completed run exists")
+    args = ap.parse_args(argv)
+    names = [n for n in args.only.split(",") if n] or list(EXPERIMENTS)
+    bad = [n for n in names if n not in EXPERIMENTS]
+    if bad:
+        ap.error(f"unknown experiment(s) {bad}; choose from {list(EXPERIMENTS)}")
+    S.update(quick=args.quick, out=args.out, force=args.force)
+    t0 = time.perf_counter()
+    sections = []
+    for n in names:
+        print(f"== {n}", flush=True)
+        try:
+            sec = EXPERIMENTS[n]()
+        except Exception as e:  # noqa: BLE001 -- one failed experiment must not hide the others
+            traceback.print_exc()
+            sec = Section(n, [], claims=[Claim(f"{n} ran", f"{type(e).__name__}: {' '.join(str(e).split())}", "completes", False)])
+        sections.append(sec)
+        print("\n".join(sec.lines()), flush=True)
+    claims = [c for s in sections for c in s.claims]
+    count = {v: sum(c.passed is k for c in claims) for v, k in (("PASS", True), ("FAIL", False), ("INFO", None))}
+    lines = ["# Granular collapses: yield criteria (Paper I) and C4 sensitivity (Paper II)", "",
+             (f"Generated by `validation/collapses.py{' --quick' if args.quick else ''}"
+             f"{' --only ' + ','.join(names) if args.only else ''}` in {time.perf_counter() - t0:.0f} s "
+             f"({'coarse --quick grids: numbers are not the thesis resolution' if args.quick else 'full resolution'}). "
+             f"Runs in `{shown(args.out)}`. Claims: {count['PASS']} PASS, {count['FAIL']} FAIL, {count['INFO']} INFO."), ""]
+    for s in sections:
+        lines += s.lines()
+    lines += ["## Runs", "", "| run | " + " | ".join(RUN_COLS) + " | compile s | step s | mean dt s | status | reused |", "|---" * 10 + "|"]
+    for r in RUNS.values():
+        lines.append(f"| {r.name} | " + " | ".join(r.cols()) + f" | {r.s['compile_time_s']:.1f} | {r.s['step_time_s']:.0f} | "
+                     f"{r.s['dt']['mean']:.3g} | {r.s['status']} | {'yes' if r.cached else 'no'} |")
+    (HERE / "collapses.md").write_text("\n".join(lines) + "\n")
+    print(f"wrote {HERE / 'collapses.md'}: {count['PASS']} PASS, {count['FAIL']} FAIL, {count['INFO']} INFO")
+
+
+if __name__ == "__main__":
+    main()
