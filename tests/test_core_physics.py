@@ -226,3 +226,39 @@ def test_wall_friction_decelerates_a_plug_at_mu_g():
     U = (a * u).sum() / a.sum()
     expected = 1.0 - mu * G * T
     assert abs(U - expected) / expected < 0.01
+
+
+def _embedded_channel(cells, hi_y, solids):
+    """Channel periodic in x, nu = 1, body force 1e-3 m/s^2 along x, steady after 60 steps."""
+    mats = {"lo": {"density": 1000.0, "viscosity": {"model": "newtonian", "nu": 1.0}}}
+    dom = {"mode": "planar", "lo": [0.0, 0.0], "hi": [0.25, hi_y], "cells": cells}
+    bnd = {"x_lo": {"type": "periodic"}, "x_hi": {"type": "periodic"},
+           "y_lo": {"type": "no_slip"}, "y_hi": {"type": "no_slip"}}
+    return make_case(domain=dom, materials=mats, boundaries=bnd, physics={"gravity": [1e-3, 0.0]},
+                     initial={"background": "lo", "regions": []}, solids=solids,
+                     time={"end": 3.0, "dt_max": 0.05, "dt_init": 0.05, "cfl": 0.5})
+
+
+def test_embedded_no_slip_wall_in_the_viscous_operator():
+    """No-slip on embedded walls. A solid box whose face lies on a grid line gives exactly the
+    channel between domain walls (1e-12; before the embedded wall shear it was 12 % off). A wall
+    inside a cell (at 0.37 h above a grid line): the flow rate converges to the analytic
+    G H^3 / (12 nu) at first order (+11.8 %, +5.9 %, +2.9 % at 16, 32, 64 cells; without the
+    embedded wall shear +42 %, +21 %, +11 %)."""
+    ref = _embedded_channel([8, 16], 0.5, [])
+    _, _, s_ref, _ = simulate(ref)
+    emb = _embedded_channel([8, 32], 1.0, [{"shape": "box", "lo": [0.0, 0.5], "hi": [0.25, 1.0]}])
+    _, _, s_emb, _ = simulate(emb)
+    u_ref = np.asarray(s_ref.u[0])[:-1]
+    u_emb = np.asarray(s_emb.u[0])[:-1]
+    assert np.abs(u_emb[:, :16] - u_ref).max() < 1e-9 * u_ref.max()
+    assert np.abs(u_emb[:, 16:]).max() == 0.0
+    errs = []
+    for n in (16, 32):
+        b = 0.5 + 0.37 / n
+        case = _embedded_channel([8, n], 1.0, [{"shape": "box", "lo": [0.0, b], "hi": [0.25, 1.0]}])
+        _, geom, s, _ = simulate(case)
+        q = np.sum(np.asarray(s.u[0])[0] * np.asarray(geom.face_frac[0])[0]) / n
+        errs.append(q / (1e-3 * b ** 3 / 12.0) - 1.0)
+    print("embedded wall flow-rate errors", errs)
+    assert 0 < errs[1] < 0.07 and 0.8 < np.log2(errs[0] / errs[1]) < 1.2

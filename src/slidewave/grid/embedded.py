@@ -43,7 +43,7 @@ from .regions import (_arc_integrals, _coerce, _cyl_disk, _finish, _snap3d, _sph
                       face_fraction, fill_fraction, polygon_of)
 from .shapes import Below, Box, Cylinder, Plane, Ring, Shape, Sphere
 
-__all__ = ["solid_fractions", "wall_area", "wall_normals", "embed", "EmbeddedGeometry"]
+__all__ = ["solid_fractions", "wall_area", "wall_normals", "embed", "EmbeddedGeometry", "wall_shear_coefficients"]
 
 
 def _shapes(grid: Grid, shapes) -> tuple[Shape, ...]:
@@ -395,3 +395,48 @@ def _sphere_wall3d(grid: Grid, s: Sphere, part=None):
     area = np.where(cut, np.maximum(M, 0.0) / s.radius, 0.0)
     W = [np.where(cut, w, 0.0) for w in W]
     return area, tuple(W)
+
+
+def wall_shear_coefficients(grid: Grid, geom: EmbeddedGeometry, delta_min: float = 0.1) -> tuple[np.ndarray, ...]:
+    """Per-face geometric factor of the no-slip shear on embedded walls (m; per radian if
+    axisymmetric), one array of grid.face_shape(d) per axis.
+
+    The wall in a cut cell (area A, unit normal n into the fluid) is the plane that cuts the
+    cell's open fraction off the cell. Each of the cell's two d-faces gets half of A, and the
+    wall shear on face velocity u_d is eta (1 - n_d^2) u_d / delta, delta the distance of the
+    face centre from the wall (at least ``delta_min`` x the smallest cell size): the factor is
+    0.5 A (1 - n_d^2) / delta, the viscous drag k = eta_f x factor (kg/s). For a wall lying on
+    a cell face this is exactly the ghost-cell wall shear of a domain wall (delta = h/2).
+    First order in general (the 1 - n_d^2 is the diagonal of the tangential projector).
+    """
+    from ..numerics.plic import plane_alpha
+
+    nd = grid.ndim
+    h = np.asarray(grid.dx, dtype=float)
+    cut = (geom.wall_area > 0.0) & (geom.open_frac > 0.0)
+    n = np.stack([np.asarray(x) for x in geom.wall_normal])  # into the fluid
+    # plic convention: the fluid is m . x <= alpha with m pointing out of it, m = -n
+    m = -n
+    alpha = np.asarray(plane_alpha(m, np.clip(geom.open_frac, 0.0, 1.0), tuple(h)))
+    floor = delta_min * float(h.min())
+    out = []
+    for d in range(nd):
+        coef = np.zeros(grid.face_shape(d))
+        tang = [a for a in range(nd) if a != d]
+        for side in (0, 1):
+            idx = [slice(None)] * nd
+            idx[d] = slice(side, grid.shape[d] + side)
+            ff = geom.face_frac[d][tuple(idx)]
+            # distance of the wall from the centroid of the face's open part: the wall-normal
+            # distance is linear over the face, so that is the face-centre value on an uncut
+            # face and half the largest corner value on a face the wall crosses
+            x = [0.5 * h[a] for a in range(nd)]
+            x[d] = side * h[d]
+            centre = alpha - sum(m[a] * x[a] for a in range(nd))
+            corner = alpha - m[d] * x[d] - sum(np.maximum(m[a] * h[a], 0.0) * 0 + np.minimum(m[a], 0.0) * h[a]
+                                                for a in tang)
+            dist = np.where(ff < 1.0, 0.5 * corner, centre)
+            c = np.where(cut, 0.5 * geom.wall_area * (1.0 - n[d] ** 2) / np.maximum(dist, floor), 0.0)
+            coef[tuple(idx)] += c
+        out.append(coef * (geom.face_frac[d] > 0))
+    return tuple(out)

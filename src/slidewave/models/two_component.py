@@ -45,9 +45,12 @@ class State(NamedTuple):
 
 
 class Geometry(NamedTuple):
-    """Embedded-solid fractions (cut cells); all ones without solids."""
+    """Embedded-solid fractions (cut cells); all ones without solids. ``wall_coef``: per-axis
+    face factors of the no-slip shear on embedded walls (m, see
+    ``grid.embedded.wall_shear_coefficients``); empty without solids."""
     open_frac: jnp.ndarray
     face_frac: tuple
+    wall_coef: tuple = ()
 
 
 class StepInfo(NamedTuple):
@@ -99,6 +102,14 @@ class Numerics:
     viscous_tol: float = 1e-9
     max_iter: int = 300
     limiter: str = "van_leer"
+
+
+def _add_drag(a, b):
+    if a is None:
+        return b
+    if b is None:
+        return a
+    return tuple(x + y for x, y in zip(a, b))
 
 
 class Model:
@@ -292,8 +303,12 @@ class Model:
         g, phys = self.grid, self.phys
         eta = self.viscosity(alpha, u, s.p)
         gradp = self.pressure_gradient(s.p)
-        rhs = tuple(rho_face[d] * self.face_vol[d] * u_star[d] / dt
-                    + self.face_vol[d] * (rho_face[d] * phys.gravity[d] - gradp[d]) for d in range(g.ndim))
+        vol, vol_frac = self.face_vol, None
+        if geom.wall_coef:  # cut cells: the momentum of a face lives in its open volume
+            vol_frac = tuple(st.avg(st.edge_pad(geom.open_frac, d), d) for d in range(g.ndim))
+            vol = tuple(v * f for v, f in zip(vol, vol_frac))
+        rhs = tuple(rho_face[d] * vol[d] * u_star[d] / dt
+                    + vol[d] * (rho_face[d] * phys.gravity[d] - gradp[d]) for d in range(g.ndim))
         u_fixed = self.fixed_values(u, gradp, face_density(self.density(alpha)), dt)
         # absolute floor: the residual is measured against the momentum and weight it balances,
         # so a fluid at rest (rhs ~ round-off) does not chase round-off
@@ -301,14 +316,37 @@ class Model:
         scale = jnp.sqrt(sum(jnp.sum((m * rho_face[d] * self.face_vol[d] * (jnp.abs(u_star[d]) / dt
                                                                            + abs(phys.gravity[d]))) ** 2)
                              for d, m in enumerate(mask)))
+        eta_solve, embedded = eta, None
+        if geom.wall_coef:
+            # embedded no-slip walls: the shear to the wall's true position as an implicit drag
+            # eta_f A (1 - n_d^2) / delta on the cut faces, and no shear coupling into solid
+            # cells (zero there: the harmonic edge means across the wall vanish)
+            # open volumes: eta x open fraction scales the cell and edge dissipation volumes
+            eta_solve = jnp.where(geom.open_frac > 0, eta, 0.0)
+            embedded = self.embedded_wall_drag(eta, geom)
         drag = self.wall_drag(u, s.p, self.density(alpha)) if self.frictions else None
-        u_visc, vinfo = self.vsolve.solve(rho_face, eta, dt, mask, rhs, u_fixed, u_star,
-                                          atol=ROUNDOFF_FLOOR * scale, drag=drag)
+        drag = _add_drag(drag, embedded)
+        u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_star,
+                                          atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac)
         if self.frictions:  # one Picard pass: friction from the new sliding speed (O(dt^2) lag)
-            drag = self.wall_drag(u_visc, s.p, self.density(alpha))
-            u_visc, vinfo = self.vsolve.solve(rho_face, eta, dt, mask, rhs, u_fixed, u_visc,
-                                              atol=ROUNDOFF_FLOOR * scale, drag=drag)
+            drag = _add_drag(self.wall_drag(u_visc, s.p, self.density(alpha)), embedded)
+            u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_visc,
+                                              atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac)
         return u_visc, eta, vinfo
+
+    def embedded_wall_drag(self, eta, geom: Geometry):
+        """Implicit no-slip shear of embedded walls per face (kg/s): eta_f x wall_coef, eta_f
+        the mean viscosity of the open cells beside the face (Pa s)."""
+        g, nd = self.grid, self.grid.ndim
+        w = (geom.open_frac > 0).astype(eta.dtype)
+        out = []
+        for d in range(nd):
+            num = st.edge_pad(eta * w, d)
+            den = st.edge_pad(w, d)
+            s_num = num[st.sl(nd, d, slice(None, -1))] + num[st.sl(nd, d, slice(1, None))]
+            s_den = den[st.sl(nd, d, slice(None, -1))] + den[st.sl(nd, d, slice(1, None))]
+            out.append(geom.wall_coef[d] * s_num / jnp.maximum(s_den, 1.0))
+        return tuple(out)
 
     def wall_drag(self, u, p, rho, u_reg: float = 1e-4):
         """Implicit Coulomb friction on friction walls (thesis II.3), per axis on faces (kg/s).

@@ -247,21 +247,24 @@ class ViscousSolver:
             diag[d] = diag[d] + pat * out[d][b]
         return tuple(jnp.where(x > 0, x, 1.0) for x in diag)
 
-    def _fine_terms(self, rho_face: tuple, eta, dt, drag=None):
-        """Mass term rho V / dt per face (plus the implicit wall-friction drag, a diagonal term
-        that keeps the system SPD) and the cell weights 2 eta V of the finest level."""
+    def _fine_terms(self, rho_face: tuple, eta, dt, drag=None, vol_frac=None):
+        """Mass term rho V / dt per face (V times ``vol_frac``, the open fraction of cut faces,
+        if given; plus the implicit wall drag, a diagonal term that keeps the system SPD) and
+        the cell weights 2 eta V of the finest level."""
         g, nd = self.grid, self.grid.ndim
         M = tuple(rho_face[d] * jnp.asarray(_volume(g, (d,))) / dt for d in range(nd))
+        if vol_frac is not None:
+            M = tuple(m * f for m, f in zip(M, vol_frac))
         if drag is not None:
             M = tuple(m + k for m, k in zip(M, drag))
         return M, 2.0 * eta * jnp.asarray(_volume(g, ()))
 
-    def levels(self, rho_face: tuple, eta, dt, mask: tuple, drag=None):
+    def levels(self, rho_face: tuple, eta, dt, mask: tuple, drag=None, vol_frac=None):
         """rho_face per axis (kg/m^3), eta at cells (Pa s), mask per axis (1 unknown);
         drag: optional per-axis implicit drag coefficients on faces (kg/s), added to the mass term."""
         nd = self.grid.ndim
         out = []
-        M, Kc = self._fine_terms(rho_face, eta, dt, drag)
+        M, Kc = self._fine_terms(rho_face, eta, dt, drag, vol_frac)
         masks = [tuple(mask)]
         for lev in range(1, self.nlev):
             fm = masks[-1]
@@ -296,7 +299,7 @@ class ViscousSolver:
         return dt * lap * jnp.max(jnp.asarray([jnp.max(e / r) for e, r in zip(eta_f, rho_face)]))
 
     def solve(self, rho_face: tuple, eta, dt, mask: tuple, rhs: tuple, u_fixed: tuple, x0: tuple, atol=0.0,
-              drag=None):
+              drag=None, vol_frac=None):
         """Solve A u = rhs on the unknown faces, u = u_fixed on the fixed ones.
 
         rhs is the integrated right-hand side (N: rho V u*/dt + body forces V).
@@ -304,7 +307,7 @@ class ViscousSolver:
         """
         op = self.op
         g, nd = self.grid, self.grid.ndim
-        M0, Kc0 = self._fine_terms(rho_face, eta, dt, drag)
+        M0, Kc0 = self._fine_terms(rho_face, eta, dt, drag, vol_frac)
         ones = tuple(jnp.ones(g.face_shape(d)) for d in range(nd))
         fine = self._make(g, M0, Kc0, eta, mask, ones, probe=False)
         fixed = tuple((1.0 - m) * uf for m, uf in zip(mask, u_fixed))
@@ -317,7 +320,7 @@ class ViscousSolver:
         apply = lambda v: op.apply(fine, v)
 
         def multigrid(_):
-            lv = self.levels(rho_face, eta, dt, mask, drag)
+            lv = self.levels(rho_face, eta, dt, mask, drag, vol_frac)
             zeros = tuple(jnp.zeros_like(m) for m in lv[-1].mask)
             coarse = coarse_solver(self.ops, op.apply, lv[-1], zeros)
             return pcg(apply, b, x0, lambda r: vcycle(self.ops, lv, coarse, r), self.tol, self.max_iter, atol=atol)
