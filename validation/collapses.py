@@ -44,8 +44,11 @@ HERE = Path(__file__).parent
 CASES = {"a05": ("lube_cylinder_a05", 0.1), "a2": ("lube_cylinder_a2", 0.2),  # example, h0 [m]
          "ring": ("ring_collapse", 0.1), "c4": ("balmforth_kerswell", 0.1)}
 CRITERIA = {"DP": "drucker_prager", "MC": "mohr_coulomb", "MN": "matsuoka_nakai"}
+# a2 and the ring run at dx = 2.5 mm in the full mode, not the thesis' 1.67 mm: 240x180 and 360x120
+# stop the multigrid at 60x45 / 45x15 (dense or smoothed coarsest solves, several times slower);
+# their examples name 256x192 and 384x128 (dx 1.56 mm) for thesis-like runs
 GRIDS = {  # name: (full, quick); cells must be multiples of 4 (so 80x32, not 90x36)
-    "a05": ([300, 120], [120, 48]), "a2": ([240, 180], [96, 72]), "ring": ([360, 120], [144, 48]),
+    "a05": ([300, 120], [120, 48]), "a2": ([160, 120], [96, 72]), "ring": ([240, 80], [144, 48]),
     "grid_c4": ([[96, 40], [192, 80], [288, 112]], [[48, 20], [96, 40], [144, 56]]),
     "grid_a05": ([[120, 48], [200, 80], [300, 120]], [[60, 24], [80, 32], [120, 48]]),
     "coarse_c4": ([96, 40], [48, 20]), "coarse_a05": ([120, 48], [60, 24]),
