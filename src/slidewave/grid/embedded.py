@@ -433,8 +433,7 @@ def wall_shear_coefficients(grid: Grid, geom: EmbeddedGeometry, delta_min: float
             x = [0.5 * h[a] for a in range(nd)]
             x[d] = side * h[d]
             centre = alpha - sum(m[a] * x[a] for a in range(nd))
-            corner = alpha - m[d] * x[d] - sum(np.maximum(m[a] * h[a], 0.0) * 0 + np.minimum(m[a], 0.0) * h[a]
-                                                for a in tang)
+            corner = alpha - m[d] * x[d] - sum(np.minimum(m[a], 0.0) * h[a] for a in tang)  # largest corner value
             dist = np.where(ff < 1.0, 0.5 * corner, centre)
             c = np.where(cut, 0.5 * geom.wall_area * (1.0 - n[d] ** 2) / np.maximum(dist, floor), 0.0)
             coef[tuple(idx)] += c

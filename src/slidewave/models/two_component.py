@@ -337,15 +337,12 @@ class Model:
     def embedded_wall_drag(self, eta, geom: Geometry):
         """Implicit no-slip shear of embedded walls per face (kg/s): eta_f x wall_coef, eta_f
         the mean viscosity of the open cells beside the face (Pa s)."""
-        g, nd = self.grid, self.grid.ndim
         w = (geom.open_frac > 0).astype(eta.dtype)
         out = []
-        for d in range(nd):
-            num = st.edge_pad(eta * w, d)
-            den = st.edge_pad(w, d)
-            s_num = num[st.sl(nd, d, slice(None, -1))] + num[st.sl(nd, d, slice(1, None))]
-            s_den = den[st.sl(nd, d, slice(None, -1))] + den[st.sl(nd, d, slice(1, None))]
-            out.append(geom.wall_coef[d] * s_num / jnp.maximum(s_den, 1.0))
+        for d in range(self.grid.ndim):
+            num = st.avg(st.edge_pad(eta * w, d), d)
+            den = st.avg(st.edge_pad(w, d), d)
+            out.append(geom.wall_coef[d] * num / jnp.maximum(den, 0.5))
         return tuple(out)
 
     def wall_drag(self, u, p, rho, u_reg: float = 1e-4):
