@@ -200,8 +200,8 @@ def make_field_fn(model: Model, components):
     def fields(s: State, geom: Geometry):
         a = model.full_fractions(s.alpha)
         rho = model.density(s.alpha)
-        eta = model.viscosity(s.alpha, s.u, s.p)
         L = velocity_gradient(g, model.sides, s.u)
+        eta = model.viscosity(s.alpha, s.u, s.p, D=0.5 * (L + jnp.swapaxes(L, -1, -2)))
         out = {f"alpha.{c}": a[k] for k, c in enumerate(components)}
         out.update(p=s.p, u=cell_velocity(g, s.u), rho=rho, nu=eta / rho, D_norm=strain_rate_norm(L))
         return out

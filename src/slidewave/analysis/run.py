@@ -58,7 +58,7 @@ class RunAnalysis:
             D = 0.5 * (L + jnp.swapaxes(L, -1, -2))
             a = model.full_fractions(s.alpha)[k_slide]
             mu = rheo.mu(D, model.effective_pressure(s.p)) if hasattr(rheo, "mu") else 0.0
-            eta = model.viscosity(s.alpha, s.u, s.p)
+            eta = model.viscosity(s.alpha, s.u, s.p, D=D)
             return granular_fields(D, eta, a, mu), a
 
         def accumulate(hist, s, dt):

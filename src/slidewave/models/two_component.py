@@ -167,18 +167,18 @@ class Model:
         rho = jnp.asarray(self.phys.rho)
         return rho[0] + jnp.tensordot(rho[1:] - rho[0], alpha, axes=1)
 
-    def viscosity(self, alpha, u=None, p=None):
+    def viscosity(self, alpha, u=None, p=None, D=None):
         """Mixture dynamic viscosity eta = sum_i alpha_i eta_i (Pa s), I.37.
 
         Newtonian components contribute their constant mu; granular ones (``viscosity_models``)
         rho_i nu_i(D, p_s) from the registered rheology, with D from the current velocity and the
         effective pressure p_s of ``effective_pressure``, truncated to [nu_min, nu_max].
         The viscosity is lagged (evaluated at the start of the step, Picard), the stress implicit.
+        ``D``: the strain rate of ``u`` at cells (..., 3, 3) if the caller has it already.
         """
         a = jnp.clip(self.full_fractions(alpha), 0.0, 1.0)
         models = self.phys.viscosity_models or (None,) * self.ncomp
         eta = 0.0
-        D = None
         for k, (mu_k, model) in enumerate(zip(self.phys.mu, models)):
             if model is None or u is None:
                 eta = eta + a[k] * mu_k
