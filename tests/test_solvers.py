@@ -41,6 +41,31 @@ def test_pressure_gmg_pcg_matches_direct_at_1e6_jump(axisym):
     assert np.max(np.abs(np.asarray(x).ravel() - xd)) / np.max(np.abs(xd)) < 1e-7
 
 
+def test_float32_preconditioner_keeps_float64_accuracy_at_1e6_jump():
+    """The V-cycle in float32 inside the float64 CG: same iterations (+-1), same answer."""
+    g = Grid(N, (0.0, 0.0), (1.0, 0.5))
+    sides = (("no_slip", "no_slip"), ("no_slip", "open"))
+    X, Y = g.mesh()
+    rho = jnp.asarray(np.where((X - 0.5) ** 2 + (Y - 0.25) ** 2 < 0.02, 1e6, 1.0))
+    ap = tuple(jnp.ones(g.face_shape(d)) for d in range(2))
+    # dt = 1e-36 puts the conductances (1e-36 ... 1e-42) below float32's normal range: the
+    # scaling before the cast must bring them back
+    T = P.face_conductance(g, sides, face_density(rho), ap, 1e-36)
+    b = jnp.asarray(np.cos(3 * X) * np.sin(5 * Y) * g.cell_volume)
+    solid = jnp.zeros(g.shape, bool)
+    out = {}
+    for pc in ("float32", "float64"):
+        solver = P.PressureSolver(g, sides, 1e-12, 300, precond_dtype=pc)
+        x, info = jax.jit(solver.solve)(T, solid, b)
+        r = b - P._apply(solver.levels(T, solid)[0], x)
+        assert bool(info.converged)
+        assert float(jnp.linalg.norm(r) / jnp.linalg.norm(b)) < 1e-10
+        out[pc] = (np.asarray(x), int(info.iterations))
+    assert abs(out["float32"][1] - out["float64"][1]) <= 1
+    x32, x64 = out["float32"][0], out["float64"][0]
+    assert np.max(np.abs(x32 - x64)) / np.max(np.abs(x64)) < 1e-9
+
+
 def test_pressure_closed_box_singular_consistent():
     g = Grid(N, (0.0, 0.0), (1.0, 0.5))
     sides = (("no_slip", "no_slip"), ("no_slip", "no_slip"))

@@ -34,11 +34,12 @@ def _median_time(fn, args, repeats: int, batch: int) -> float:
     return float(np.median(ts))
 
 
-def bench_case(cells, case_path: Path, warm_time: float = 0.1, repeats: int = 5, batch: int = 10) -> dict:
+def bench_case(cells, case_path: Path, warm_time: float = 0.1, repeats: int = 5, batch: int = 10,
+               overrides: tuple[str, ...] = ()) -> dict:
     from .io.case import load_case
     from .runner import build
 
-    case = load_case(case_path, [f"domain.cells=[{cells[0]},{cells[1]}]", "domain.hi=[0.4,0.2]"])
+    case = load_case(case_path, [f"domain.cells=[{cells[0]},{cells[1]}]", "domain.hi=[0.4,0.2]", *overrides])
     model, geom, s, _ = build(case)
     step = jax.jit(model.step)
     t0 = time.perf_counter()

@@ -144,7 +144,8 @@ def build(case):
                    p_hydrostatic=hydrostatic_pore_pressure(case, grid))
     t = case.time
     num = Numerics(cfl=t.cfl, dt_max=t.dt_max, dt_init=t.dt_init, viscous_cfl=t.viscous_cfl,
-                   tol=case.solver.tol, viscous_tol=case.solver.viscous_tol, max_iter=case.solver.max_iter)
+                   tol=case.solver.tol, viscous_tol=case.solver.viscous_tol, max_iter=case.solver.max_iter,
+                   preconditioner=case.solver.preconditioner)
     frictions = tuple((d, k, float(case.boundary(f"{SIDE_NAMES[d]}_{end}").mu_wall))
                       for d in range(case.ndim) for k, end in enumerate(("lo", "hi"))
                       if _sides(case)[d][k] == "friction")

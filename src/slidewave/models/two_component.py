@@ -102,6 +102,7 @@ class Numerics:
     viscous_tol: float = 1e-9
     max_iter: int = 300
     limiter: str = "van_leer"
+    preconditioner: str = "float32"  # precision of the pressure V-cycle (the CG is float64)
 
 
 def _add_drag(a, b):
@@ -121,7 +122,8 @@ class Model:
         self.inlets = inlets
         self.frictions = tuple(frictions)  # (axis, side 0/1, mu_wall) of "friction" walls
         self.ncomp = len(physics.rho)
-        self.psolve = PressureSolver(grid, sides, numerics.tol, numerics.max_iter)
+        self.psolve = PressureSolver(grid, sides, numerics.tol, numerics.max_iter,
+                                     precond_dtype=numerics.preconditioner)
         self.vsolve = ViscousSolver(grid, sides, numerics.viscous_tol, numerics.max_iter)
         self.face_vol = tuple(jnp.asarray(_volume(grid, (d,))) for d in range(grid.ndim))
         self.area = tuple(jnp.asarray(grid.face_area(d)) for d in range(grid.ndim))

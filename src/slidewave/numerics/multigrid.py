@@ -95,6 +95,32 @@ def _sweeps(ops: MGOps, c, x, b, n, reverse):
     return lax.fori_loop(0, n, lambda _, xx: ops.smooth(c, xx, b, reverse), x)
 
 
+def low_precision(ops: MGOps, levels: list, coarse_solve: Callable, dtype=jnp.float32) -> Callable:
+    """The V-cycle as a preconditioner ``r -> z`` run in ``dtype`` (float32 by default).
+
+    ``levels`` must already be scaled to O(1) coefficients (the caller knows which leaves are
+    coefficients and which are masks). The coarsest solve stays in float64 (its Cholesky
+    would lose too much at 1e6 coefficient jumps in float32); the CG around it runs in float64,
+    so the solution's accuracy is unchanged: measured on the 256x128 dam break, the same CG
+    iteration count and true residual as the float64 cycle, at half the cost per cycle.
+    The residual is scaled to unit max norm before the cast (no under/overflow).
+    """
+    lo = jax.tree_util.tree_map(lambda a: a.astype(dtype), levels)
+
+    def coarse(b):
+        return jax.tree_util.tree_map(lambda x: x.astype(dtype),
+                                      coarse_solve(jax.tree_util.tree_map(lambda x: x.astype(jnp.float64), b)))
+
+    def precond(r):
+        leaves = jax.tree_util.tree_leaves(r)
+        s = jnp.max(jnp.stack([jnp.max(jnp.abs(x)) for x in leaves]))
+        s = jnp.where(s > 0, s, 1.0)
+        z = vcycle(ops, lo, coarse, jax.tree_util.tree_map(lambda x: (x / s).astype(dtype), r))
+        return jax.tree_util.tree_map(lambda x: x.astype(jnp.float64) * s, z)
+
+    return precond
+
+
 def vcycle(ops: MGOps, levels: list, coarse_solve: Callable, b, level: int = 0):
     """One V-cycle for A x = b starting from x = 0 (a linear, symmetric preconditioner)."""
     c = levels[level]

@@ -23,7 +23,7 @@ from ..grid.mac import Grid
 from . import stencil as st
 from .boundary import Sides, all_neumann, periodic_axes, pressure_dirichlet
 from .krylov import pcg
-from .multigrid import MGOps, coarse_solver, vcycle
+from .multigrid import MGOps, coarse_solver, low_precision, vcycle
 
 
 class PLevel(NamedTuple):
@@ -124,8 +124,10 @@ def face_conductance(grid: Grid, sides: Sides, rho_face: tuple, aperture: tuple,
 class PressureSolver:
     """Builds the level hierarchy for given conductances and solves A phi = b."""
 
-    def __init__(self, grid: Grid, sides: Sides, tol: float, max_iter: int, coarsest_cells: int = 256):
+    def __init__(self, grid: Grid, sides: Sides, tol: float, max_iter: int, coarsest_cells: int = 256,
+                 precond_dtype: str = "float32"):
         self.grid, self.sides = grid, sides
+        self.precond_dtype = precond_dtype
         self.tol, self.max_iter = tol, max_iter
         self.nlev = n_levels(grid.shape, coarsest_cells)
         self.singular = all_neumann(sides)
@@ -147,9 +149,20 @@ class PressureSolver:
         fluid = jnp.where(solid, 0.0, 1.0)
         if self.singular:  # closed box: remove the constant null space from the data
             b = b - fluid * jnp.sum(b) / jnp.sum(fluid)
-        coarse = coarse_solver(self.ops, self.ops.apply, lv[-1], jnp.zeros_like(lv[-1].extra), singular=self.singular)
-        precond = lambda r: vcycle(self.ops, lv, coarse, r)
         apply = lambda x: self.ops.apply(lv[0], x)
+        if self.precond_dtype == "float64":
+            coarse = coarse_solver(self.ops, self.ops.apply, lv[-1], jnp.zeros_like(lv[-1].extra), singular=self.singular)
+            precond = lambda r: vcycle(self.ops, lv, coarse, r)
+        else:
+            # scale the conductances to O(1) (cut cells and 3D faces make them ~1e-10) so the
+            # float32 cycle neither under- nor overflows; the preconditioner only changes by 1/s
+            s = jnp.max(jnp.stack([jnp.max(t) for t in T]))
+            s = jnp.where(s > 0, s, 1.0)
+            lvs = [PLevel(tuple(t / s for t in c.T), c.extra / s, c.diag / s, c.red) for c in lv]
+            coarse = coarse_solver(self.ops, self.ops.apply, lvs[-1], jnp.zeros_like(lvs[-1].extra),
+                                   singular=self.singular)
+            scaled = low_precision(self.ops, lvs, coarse, getattr(jnp, self.precond_dtype))
+            precond = lambda r: scaled(r) / s
         x0 = jnp.zeros_like(b) if x0 is None else x0
         x, info = pcg(apply, b, x0, precond, self.tol, self.max_iter, atol=jnp.maximum(atol, 1e-300))
         if self.singular:
