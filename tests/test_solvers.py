@@ -122,6 +122,31 @@ def test_viscous_operator_spd_and_solves_1e8_contrast(axisym):
     assert np.abs(uu - ud).max() / np.abs(ud).max() < 1e-8
 
 
+def test_viscous_float32_preconditioner_keeps_float64_accuracy_at_1e8_contrast():
+    g = Grid(N, (0.0, 0.0), (0.5, 0.25))
+    sides = (("no_slip", "no_slip"), ("no_slip", "free_slip"))
+    X, Y = g.mesh()
+    slide = (X < 0.2) & (Y < 0.1)
+    rho = jnp.asarray(np.where(slide, 1430.0, 1.0))
+    eta = jnp.asarray(np.where(slide, 1430.0, 1.5e-5))
+    mask = []
+    for d in range(2):
+        m = np.ones(g.face_shape(d))
+        m[st.sl(2, d, 0)] = m[st.sl(2, d, -1)] = 0
+        mask.append(jnp.asarray(m))
+    mask, rf = tuple(mask), face_density(rho)
+    out = {}
+    for pc in ("float32", "float64"):
+        solver = V.ViscousSolver(g, sides, 1e-11, 300, precond_dtype=pc)
+        rhs = (jnp.zeros(g.face_shape(0)), -9.81 * rf[1] * jnp.asarray(solver.face_volume(1)) * mask[1])
+        z = tuple(jnp.zeros(g.face_shape(d)) for d in range(2))
+        u, info = jax.jit(solver.solve)(rf, eta, 1e-3, mask, rhs, z, z)
+        assert bool(info.converged)
+        out[pc] = (np.concatenate([np.asarray(x).ravel() for x in u]), int(info.iterations))
+    assert abs(out["float32"][1] - out["float64"][1]) <= 1
+    assert np.abs(out["float32"][0] - out["float64"][0]).max() / np.abs(out["float64"][0]).max() < 1e-9
+
+
 def test_pressure_large_coarsest_grid_falls_back_to_smoothing():
     """100x70 stops coarsening at 50x35 (1750 cells > the dense limit): the smoothed coarsest
     level still gives a converging, symmetric preconditioner."""

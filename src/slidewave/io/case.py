@@ -546,8 +546,8 @@ class Solver(_Model):
     max_iter: int = Field(300, gt=0, description="integer > 0")
     viscous_tol: float = Field(1e-9, gt=0, lt=1e-3, description="0 < viscous_tol < 1e-3; default: tol")
     preconditioner: Literal["float32", "float64"] = Field(
-        "float32", description="float32 or float64: precision of the pressure multigrid V-cycle inside the "
-                               "float64 CG (float32 is about twice as fast at the same accuracy)")
+        "float32", description="float32 or float64: precision of the multigrid V-cycles inside the float64 "
+                               "CGs (pressure and viscous; float32 is faster at the same accuracy)")
 
     @model_validator(mode="before")
     @classmethod

@@ -102,7 +102,7 @@ class Numerics:
     viscous_tol: float = 1e-9
     max_iter: int = 300
     limiter: str = "van_leer"
-    preconditioner: str = "float32"  # precision of the pressure V-cycle (the CG is float64)
+    preconditioner: str = "float32"  # precision of the multigrid V-cycles (the CGs are float64)
 
 
 def _add_drag(a, b):
@@ -124,7 +124,8 @@ class Model:
         self.ncomp = len(physics.rho)
         self.psolve = PressureSolver(grid, sides, numerics.tol, numerics.max_iter,
                                      precond_dtype=numerics.preconditioner)
-        self.vsolve = ViscousSolver(grid, sides, numerics.viscous_tol, numerics.max_iter)
+        self.vsolve = ViscousSolver(grid, sides, numerics.viscous_tol, numerics.max_iter,
+                                    precond_dtype=numerics.preconditioner)
         self.face_vol = tuple(jnp.asarray(_volume(grid, (d,))) for d in range(grid.ndim))
         self.area = tuple(jnp.asarray(grid.face_area(d)) for d in range(grid.ndim))
         self._inlet_masks = tuple(self._inlet_mask(i) for i in inlets)

@@ -105,7 +105,8 @@ def low_precision(ops: MGOps, levels: list, coarse_solve: Callable, dtype=jnp.fl
     iteration count and true residual as the float64 cycle, at half the cost per cycle.
     The residual is scaled to unit max norm before the cast (no under/overflow).
     """
-    lo = jax.tree_util.tree_map(lambda a: a.astype(dtype), levels)
+    # plain Python numbers in a level (grid spacings) stay as they are: weakly typed in JAX
+    lo = jax.tree_util.tree_map(lambda a: a.astype(dtype) if hasattr(a, "astype") else a, levels)
 
     def coarse(b):
         return jax.tree_util.tree_map(lambda x: x.astype(dtype),

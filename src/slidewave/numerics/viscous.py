@@ -28,7 +28,7 @@ from ..grid.mac import Grid
 from . import stencil as st
 from .boundary import Sides, periodic_axes, tangential_sign
 from .krylov import pcg
-from .multigrid import MGOps, coarse_solver, vcycle
+from .multigrid import MGOps, coarse_solver, low_precision, vcycle
 
 
 class VLevel(NamedTuple):
@@ -191,10 +191,12 @@ def _edge_eta(eta, d: int, e: int, periodic: tuple = ()):
 class ViscousSolver:
     """Level hierarchy and GMG-preconditioned CG for the implicit viscous step."""
 
-    def __init__(self, grid: Grid, sides: Sides, tol: float, max_iter: int, coarsest_cells: int = 128):
+    def __init__(self, grid: Grid, sides: Sides, tol: float, max_iter: int, coarsest_cells: int = 128,
+                 precond_dtype: str = "float32"):
         from .pressure import n_levels
 
         self.grid, self.sides, self.tol, self.max_iter = grid, sides, tol, max_iter
+        self.precond_dtype = precond_dtype
         self.op = ViscousOperator(grid, sides)
         self.nlev = n_levels(grid.shape, coarsest_cells)
         self.grids = [grid]
@@ -322,8 +324,17 @@ class ViscousSolver:
         def multigrid(_):
             lv = self.levels(rho_face, eta, dt, mask, drag, vol_frac)
             zeros = tuple(jnp.zeros_like(m) for m in lv[-1].mask)
-            coarse = coarse_solver(self.ops, op.apply, lv[-1], zeros)
-            return pcg(apply, b, x0, lambda r: vcycle(self.ops, lv, coarse, r), self.tol, self.max_iter, atol=atol)
+            if self.precond_dtype == "float64":
+                coarse = coarse_solver(self.ops, op.apply, lv[-1], zeros)
+                return pcg(apply, b, x0, lambda r: vcycle(self.ops, lv, coarse, r), self.tol, self.max_iter,
+                           atol=atol)
+            # coefficients scaled to O(1) before the float32 cycle (see pressure.py)
+            s = jnp.max(jnp.stack([jnp.max(x) for x in lv[0].diag]))
+            lvs = [c._replace(M=tuple(x / s for x in c.M), Kc=c.Kc / s, Kh=c.Kh / s,
+                              Ke=tuple(x / s for x in c.Ke), diag=tuple(x / s for x in c.diag)) for c in lv]
+            coarse = coarse_solver(self.ops, op.apply, lvs[-1], zeros)
+            scaled = low_precision(self.ops, lvs, coarse, getattr(jnp, self.precond_dtype))
+            return pcg(apply, b, x0, lambda r: tuple(z / s for z in scaled(r)), self.tol, self.max_iter, atol=atol)
 
         def mass_jacobi(_):
             inv = tuple(jnp.where(m > 0, 1.0 / jnp.where(m > 0, mm, 1.0), 1.0) for m, mm in zip(mask, op.fold(M0)))
