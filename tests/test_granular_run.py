@@ -152,3 +152,19 @@ def test_ring_collapse_spans_the_lode_range_coarse(tmp_path):
     lo, hi = _slide_lode_range(tmp_path)
     print(f"C3 coarse: Lode {lo:.1f}..{hi:.1f} deg")
     assert lo < -5.0 and hi > 25.0
+
+
+def test_ring_with_wall_basal_pressure_does_not_collide_at_the_centre(tmp_path):
+    """C3 for the full 0.5 s at dx = 8.3 mm with physics.basal_pressure = "wall": the thesis
+    (sec. I.4.2) says that this ring (r_i = 2.5 h0) does not collide at the centre. With the
+    cell pressure the inner front's last one-cell layer creeps into the axis (0 m at 0.5 s at
+    72 x 24 and at 144 x 48); with the wall pressure it stops (measured 0.079 m at 72 x 24,
+    0.061 m at 144 x 48). Asserted: the inner front stays beyond 0.05 m, volume to 1e-10."""
+    case = load_case(examples_dir() / "ring_collapse.toml",
+                     ["domain.cells=[72,24]", "output.every=0.5", 'physics.basal_pressure="wall"'])
+    s = run_case(case, tmp_path, progress=False)
+    assert s["status"] == "completed"
+    v = s["volumes"]["sand"]
+    assert abs(v["final"] - v["initial"]) / v["initial"] < 1e-10
+    print(f"C3 coarse, basal_pressure wall: inner front {s['probes']['inner_front']:.4f} m")
+    assert s["probes"]["inner_front"] > 0.05

@@ -166,3 +166,19 @@ def test_pressure_large_coarsest_grid_falls_back_to_smoothing():
     r = b - solver.ops.apply(solver.levels(T, solid)[0], x)
     assert bool(info.converged) and int(info.iterations) < 100
     assert float(jnp.linalg.norm(r) / jnp.linalg.norm(b)) < 1e-9
+
+
+def test_wall_edge_viscosity_side_mean():
+    """With side_mean the edges on a wall take the arithmetic mean of the two cells beside
+    them (a granular cell next to an air cell keeps half its wall shear, not ~2 x air's);
+    interior edges stay harmonic; periodic axes have no wall edges."""
+    eta = jnp.asarray(np.array([[1.0, 1.0, 1.0], [1e-5, 1e-5, 1e-5]]))  # axis 0: sand | air
+    h = V._edge_eta(eta, 0, 1)
+    a = V._edge_eta(eta, 0, 1, side_mean=True)
+    assert h.shape == a.shape == (3, 4)
+    # the edge between the two cells on the wall axis-1 = 0: harmonic ~ 2e-5, mean ~ 0.5
+    assert float(h[1, 0]) < 3e-5 and abs(float(a[1, 0]) - 0.5 * (1.0 + 1e-5)) < 1e-12
+    assert np.allclose(np.asarray(a[1, 1:-1]), np.asarray(h[1, 1:-1]))  # interior: unchanged
+    assert np.allclose(np.asarray(a[0]), 1.0) and np.allclose(np.asarray(a[-1]), 1e-5)  # corners / side
+    p = V._edge_eta(eta, 0, 1, periodic=(True, False), side_mean=True)
+    assert np.allclose(np.asarray(p[:, 1:-1]), np.asarray(V._edge_eta(eta, 0, 1, periodic=(True, False))[:, 1:-1]))

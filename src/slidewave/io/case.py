@@ -523,6 +523,11 @@ class Physics(_Model):
                                                      "(total_minus_hydrostatic only)")
     free_surface: Vec | None = Field(None, description="a point x0 on the free surface of the pore fluid, one number "
                                                        "per axis (m), where p_hs = 0 (II.35)")
+    basal_pressure: Literal["cell", "wall"] = Field(
+        "cell", description='"cell" or "wall": "wall" evaluates the rheology of cells next to a no-slip or '
+                            'friction wall that gravity points at with the pressure at the wall (p + rho g h/2) '
+                            'and gives wall edges the mean viscosity of the two cells beside them, so layers one '
+                            'or two cells thick keep their basal friction')
 
 
 class Time(_Model):

@@ -89,6 +89,7 @@ class Physics:
     viscosity_models: tuple = ()  # per component: None (Newtonian) or a rheology model
     effective_pressure: str = "total"
     p_hydrostatic: object = None  # cell field p_hs (Pa) of II.35 for "total_minus_hydrostatic"
+    basal_pressure: str = "cell"  # "wall": rheology pressure at the wall in wall-adjacent cells
 
 
 @dataclass(frozen=True)
@@ -125,7 +126,9 @@ class Model:
         self.psolve = PressureSolver(grid, sides, numerics.tol, numerics.max_iter,
                                      precond_dtype=numerics.preconditioner)
         self.vsolve = ViscousSolver(grid, sides, numerics.viscous_tol, numerics.max_iter,
-                                    precond_dtype=numerics.preconditioner)
+                                    precond_dtype=numerics.preconditioner,
+                                    side_mean=physics.basal_pressure == "wall")
+        self._wall_head = self._wall_half_cell_head()
         self.face_vol = tuple(jnp.asarray(_volume(grid, (d,))) for d in range(grid.ndim))
         self.area = tuple(jnp.asarray(grid.face_area(d)) for d in range(grid.ndim))
         self._inlet_masks = tuple(self._inlet_mask(i) for i in inlets)
@@ -181,6 +184,7 @@ class Model:
         """
         a = jnp.clip(self.full_fractions(alpha), 0.0, 1.0)
         models = self.phys.viscosity_models or (None,) * self.ncomp
+        p_basal = None if p is None else self.basal(p, alpha)
         eta = 0.0
         for k, (mu_k, model) in enumerate(zip(self.phys.mu, models)):
             if model is None or u is None:
@@ -190,8 +194,31 @@ class Model:
                 L = velocity_gradient(self.grid, self.sides, u)
                 D = 0.5 * (L + jnp.swapaxes(L, -1, -2))
             rho_k = self.phys.rho[k]
-            eta = eta + a[k] * rho_k * model.nu(D, self.effective_pressure(p), rho_k)
+            eta = eta + a[k] * rho_k * model.nu(D, self.effective_pressure(p_basal), rho_k)
         return eta
+
+    def _wall_half_cell_head(self):
+        """|g_n| h/2 (m^2/s^2) in the cells next to a no-slip or friction wall that gravity
+        points at, 0 elsewhere; None unless ``basal_pressure = "wall"``."""
+        if self.phys.basal_pressure != "wall":
+            return None
+        g = self.grid
+        head = np.zeros(g.shape)
+        for d in range(g.ndim):
+            for side, idx in ((0, 0), (1, -1)):
+                toward = -self.phys.gravity[d] if side == 0 else self.phys.gravity[d]
+                if toward > 0 and self.sides[d][side] in ("no_slip", "friction"):
+                    head[st.sl(g.ndim, d, idx)] += toward * 0.5 * g.dx[d]
+        return jnp.asarray(head)
+
+    def basal(self, p, alpha):
+        """The pressure the rheology sees (Pa): p, or with ``basal_pressure = "wall"`` in
+        wall-adjacent cells the pressure extrapolated over the half cell to the wall, where
+        their wall shear acts. A layer one cell thick otherwise feels the pressure at its
+        mid-depth, half its basal pressure, and slides on half its friction."""
+        if self._wall_head is None:
+            return p
+        return p + self.density(alpha) * self._wall_head
 
     def effective_pressure(self, p):
         """p_s (Pa): the total pressure (II.34), or minus the pore fluid's hydrostatic pressure

@@ -172,8 +172,15 @@ def _volume(grid: Grid, staggered: tuple[int, ...]) -> np.ndarray:
     return v
 
 
-def _edge_eta(eta, d: int, e: int, periodic: tuple = ()):
-    """Harmonic mean of the cells touching each (d, e) edge (edge-replicated at walls)."""
+def _edge_eta(eta, d: int, e: int, periodic: tuple = (), side_mean: bool = False):
+    """Viscosity on each (d, e) edge: the harmonic mean of the four cells touching it.
+
+    Edges on a domain side (edge-replicated) see the two cells beside them along that side.
+    With ``side_mean`` those take the arithmetic mean of the two instead: both cells touch the
+    side, in parallel, each with its own shear. (The harmonic mean lets one air-filled cell
+    switch off the wall shear of its granular neighbour: a thin slide's tip then slides almost
+    without friction.)
+    """
     def rep(x, a):
         return st.wrap_pad(x, a) if periodic and periodic[a] else st.edge_pad(x, a)
 
@@ -185,18 +192,28 @@ def _edge_eta(eta, d: int, e: int, periodic: tuple = ()):
             idx = [slice(None)] * n
             idx[d], idx[e] = sd, se
             acc = acc + 1.0 / x[tuple(idx)]
-    return 4.0 / acc
+    out = 4.0 / acc
+    if not side_mean:
+        return out
+    for wall, along in ((e, d), (d, e)):
+        if periodic and periodic[wall]:
+            continue
+        beside = st.avg(rep(eta, along), along)  # arithmetic mean along the side
+        for k in (0, -1):
+            out = out.at[st.sl(n, wall, k)].set(beside[st.sl(n, wall, k)])
+    return out
 
 
 class ViscousSolver:
     """Level hierarchy and GMG-preconditioned CG for the implicit viscous step."""
 
     def __init__(self, grid: Grid, sides: Sides, tol: float, max_iter: int, coarsest_cells: int = 128,
-                 precond_dtype: str = "float32"):
+                 precond_dtype: str = "float32", side_mean: bool = False):
         from .pressure import n_levels
 
         self.grid, self.sides, self.tol, self.max_iter = grid, sides, tol, max_iter
         self.precond_dtype = precond_dtype
+        self.side_mean = side_mean  # arithmetic wall-edge viscosity (see _edge_eta)
         self.op = ViscousOperator(grid, sides)
         self.nlev = n_levels(grid.shape, coarsest_cells)
         self.grids = [grid]
@@ -214,7 +231,7 @@ class ViscousSolver:
             Kh = Kc / jnp.asarray(g.centers(0).reshape(-1, 1) ** 2)
         else:
             Kh = jnp.zeros(())
-        Ke = tuple(4.0 * _edge_eta(eta, d, e, self.op.periodic) * jnp.asarray(_volume(g, (d, e))) for d, e in _pairs(nd))
+        Ke = tuple(4.0 * _edge_eta(eta, d, e, self.op.periodic, self.side_mean) * jnp.asarray(_volume(g, (d, e))) for d, e in _pairs(nd))
         red = tuple(jnp.asarray(st.parity(g.face_shape(d)) == 0, dtype=jnp.float64) for d in range(nd))
         inv_h = tuple(1.0 / h for h in g.dx)
         ones = tuple(jnp.ones(g.face_shape(d)) for d in range(nd))
