@@ -102,7 +102,7 @@ def low_precision(ops: MGOps, levels: list, coarse_solve: Callable, dtype=jnp.fl
     coefficients and which are masks). The coarsest solve stays in float64 (its Cholesky
     would lose too much at 1e6 coefficient jumps in float32); the CG around it runs in float64,
     so the solution's accuracy is unchanged: measured on the 256x128 dam break, the same CG
-    iteration count and true residual as the float64 cycle, at half the cost per cycle.
+    iteration count and true residual as the float64 cycle, the solve about 40 % faster.
     The residual is scaled to unit max norm before the cast (no under/overflow).
     """
     # plain Python numbers in a level (grid spacings) stay as they are: weakly typed in JAX
@@ -120,6 +120,20 @@ def low_precision(ops: MGOps, levels: list, coarse_solve: Callable, dtype=jnp.fl
         return jax.tree_util.tree_map(lambda x: x.astype(jnp.float64) * s, z)
 
     return precond
+
+
+def preconditioner(ops: MGOps, apply: Callable, levels: list, like: Any, dtype: str = "float64",
+                   scale_level: Callable | None = None, s=1.0, singular: bool = False) -> Callable:
+    """One V-cycle as the CG preconditioner ``r -> z``: in float64 on ``levels`` as they are, or
+    in ``dtype`` (float32) on the levels scaled by ``scale_level(level, s)`` (coefficients / s,
+    masks untouched), the result scaled back by 1/s. ``apply`` assembles the coarsest operator."""
+    if dtype == "float64":
+        coarse = coarse_solver(ops, apply, levels[-1], like, singular=singular)
+        return lambda r: vcycle(ops, levels, coarse, r)
+    scaled = [scale_level(c, s) for c in levels]
+    coarse = coarse_solver(ops, apply, scaled[-1], like, singular=singular)
+    cycle = low_precision(ops, scaled, coarse, getattr(jnp, dtype))
+    return lambda r: jax.tree_util.tree_map(lambda z: z / s, cycle(r))
 
 
 def vcycle(ops: MGOps, levels: list, coarse_solve: Callable, b, level: int = 0):

@@ -23,7 +23,7 @@ from ..grid.mac import Grid
 from . import stencil as st
 from .boundary import Sides, all_neumann, periodic_axes, pressure_dirichlet
 from .krylov import pcg
-from .multigrid import MGOps, coarse_solver, low_precision, vcycle
+from .multigrid import MGOps, preconditioner
 
 
 class PLevel(NamedTuple):
@@ -50,6 +50,11 @@ def _smooth(c: PLevel, p, b, reverse, periodic: tuple = ()):
     for m in colours:
         p = p + m * (b - _apply(c, p, periodic)) / c.diag
     return p
+
+
+def _scaled(c: PLevel, s) -> PLevel:
+    """The level's operator divided by s (the colour mask unchanged)."""
+    return PLevel(tuple(t / s for t in c.T), c.extra / s, c.diag / s, c.red)
 
 
 def _restrict(c: PLevel, r):
@@ -150,19 +155,11 @@ class PressureSolver:
         if self.singular:  # closed box: remove the constant null space from the data
             b = b - fluid * jnp.sum(b) / jnp.sum(fluid)
         apply = lambda x: self.ops.apply(lv[0], x)
-        if self.precond_dtype == "float64":
-            coarse = coarse_solver(self.ops, self.ops.apply, lv[-1], jnp.zeros_like(lv[-1].extra), singular=self.singular)
-            precond = lambda r: vcycle(self.ops, lv, coarse, r)
-        else:
-            # scale the conductances to O(1) (cut cells and 3D faces make them ~1e-10) so the
-            # float32 cycle neither under- nor overflows; the preconditioner only changes by 1/s
-            s = jnp.max(jnp.stack([jnp.max(t) for t in T]))
-            s = jnp.where(s > 0, s, 1.0)
-            lvs = [PLevel(tuple(t / s for t in c.T), c.extra / s, c.diag / s, c.red) for c in lv]
-            coarse = coarse_solver(self.ops, self.ops.apply, lvs[-1], jnp.zeros_like(lvs[-1].extra),
-                                   singular=self.singular)
-            scaled = low_precision(self.ops, lvs, coarse, getattr(jnp, self.precond_dtype))
-            precond = lambda r: scaled(r) / s
+        # a float32 cycle runs on conductances scaled to O(1) (cut cells and 3D faces make them
+        # ~1e-10), so it neither under- nor overflows
+        s = jnp.max(jnp.stack([jnp.max(t) for t in T]))
+        precond = preconditioner(self.ops, self.ops.apply, lv, jnp.zeros_like(lv[-1].extra), self.precond_dtype,
+                                 _scaled, jnp.where(s > 0, s, 1.0), singular=self.singular)
         x0 = jnp.zeros_like(b) if x0 is None else x0
         x, info = pcg(apply, b, x0, precond, self.tol, self.max_iter, atol=jnp.maximum(atol, 1e-300))
         if self.singular:

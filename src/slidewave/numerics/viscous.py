@@ -28,7 +28,7 @@ from ..grid.mac import Grid
 from . import stencil as st
 from .boundary import Sides, periodic_axes, tangential_sign
 from .krylov import pcg
-from .multigrid import MGOps, coarse_solver, low_precision, vcycle
+from .multigrid import MGOps, preconditioner
 
 
 class VLevel(NamedTuple):
@@ -170,6 +170,12 @@ def _volume(grid: Grid, staggered: tuple[int, ...]) -> np.ndarray:
             w = w * r
         v = v * w.reshape([-1 if k == a else 1 for k in range(nd)])
     return v
+
+
+def _scaled(c: VLevel, s) -> VLevel:
+    """The level's operator divided by s (masks, colours and spacings unchanged)."""
+    return c._replace(M=tuple(x / s for x in c.M), Kc=c.Kc / s, Kh=c.Kh / s, Ke=tuple(x / s for x in c.Ke),
+                      diag=tuple(x / s for x in c.diag))
 
 
 def _edge_eta(eta, d: int, e: int, periodic: tuple = (), side_mean: bool = False):
@@ -341,17 +347,10 @@ class ViscousSolver:
         def multigrid(_):
             lv = self.levels(rho_face, eta, dt, mask, drag, vol_frac)
             zeros = tuple(jnp.zeros_like(m) for m in lv[-1].mask)
-            if self.precond_dtype == "float64":
-                coarse = coarse_solver(self.ops, op.apply, lv[-1], zeros)
-                return pcg(apply, b, x0, lambda r: vcycle(self.ops, lv, coarse, r), self.tol, self.max_iter,
-                           atol=atol)
-            # coefficients scaled to O(1) before the float32 cycle (see pressure.py)
+            # a float32 cycle runs on coefficients scaled by the largest diagonal
             s = jnp.max(jnp.stack([jnp.max(x) for x in lv[0].diag]))
-            lvs = [c._replace(M=tuple(x / s for x in c.M), Kc=c.Kc / s, Kh=c.Kh / s,
-                              Ke=tuple(x / s for x in c.Ke), diag=tuple(x / s for x in c.diag)) for c in lv]
-            coarse = coarse_solver(self.ops, op.apply, lvs[-1], zeros)
-            scaled = low_precision(self.ops, lvs, coarse, getattr(jnp, self.precond_dtype))
-            return pcg(apply, b, x0, lambda r: tuple(z / s for z in scaled(r)), self.tol, self.max_iter, atol=atol)
+            precond = preconditioner(self.ops, op.apply, lv, zeros, self.precond_dtype, _scaled, s)
+            return pcg(apply, b, x0, precond, self.tol, self.max_iter, atol=atol)
 
         def mass_jacobi(_):
             inv = tuple(jnp.where(m > 0, 1.0 / jnp.where(m > 0, mm, 1.0), 1.0) for m, mm in zip(mask, op.fold(M0)))
