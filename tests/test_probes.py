@@ -160,6 +160,36 @@ def test_integral_box_and_cylinder():
     assert pa.sample({"alpha.slide": cyl}, 0)[0][1] == pytest.approx(math.pi * r0 ** 2 * h0, rel=1e-12)
 
 
+def test_integral_kinetic_energy_against_analytic_fields():
+    """0.5 rho_c sum(alpha |u|^2 dV): a uniform stream over a box (2D), and a linear radial
+    velocity u_r = r over a cylinder (axisymmetric: pi rho h0 int_0^r0 r^3 dr; the cells sum
+    r_c^3 dr, the midpoint rule, whose error for a cubic is exactly dr^2 r0^2 / 8)."""
+    X, Z = G2.mesh()
+    box = ((X < 0.4) & (Z < 0.2)).astype(float)
+    u = np.stack([np.full(G2.shape, 2.0), np.full(G2.shape, -1.0)])
+    p = make_probe({"type": "integral", "name": "E", "component": "water", "quantity": "kinetic_energy"},
+                   G2, COMPS, {"water": 1000.0, "slide": 1500.0, "air": 1.0})
+    assert p.columns == ["kinetic_energy"] and p.units == ["J/m"]
+    assert p.sample({"alpha.water": box, "u": u}, 0)[0][1] == pytest.approx(0.5 * 1000.0 * 5.0 * 0.4 * 0.2, rel=1e-12)
+    R, Z = GA.mesh()
+    r0, h0 = 0.2, 0.1
+    cyl = ((R < r0) & (Z < h0)).astype(float)
+    pa = make_probe({"type": "integral", "name": "E", "component": "slide", "quantity": "kinetic_energy"},
+                    GA, COMPS, {"slide": 1500.0})
+    assert pa.units == ["J"]
+    e = pa.sample({"alpha.slide": cyl, "u": np.stack([R, np.zeros_like(R)])}, 0)[0][1]
+    dr = GA.dx[0]
+    assert e == pytest.approx(math.pi * 1500.0 * h0 * (r0 ** 4 / 4 - dr ** 2 * r0 ** 2 / 8), rel=1e-12)
+    # the volume default is unchanged by the new key
+    pv = make_probe({"type": "integral", "name": "V", "component": "slide", "quantity": "volume"}, GA, COMPS)
+    assert pv.columns == ["volume"] and pv.sample({"alpha.slide": cyl}, 0)[0][1] == pytest.approx(math.pi * r0 ** 2 * h0, rel=1e-12)
+
+
+def test_integral_kinetic_energy_needs_the_density():
+    with pytest.raises(ValueError, match="'quantity'.*density"):
+        make_probe({"type": "integral", "name": "E", "component": "water", "quantity": "kinetic_energy"}, G2, COMPS)
+
+
 # ---------------------------------------------------------------------------------- line
 def test_line_probe_profile():
     X, Z = G2.mesh()
@@ -191,6 +221,7 @@ def test_line_probe_profile():
     ({"type": "extent", "name": "e", "component": "slide", "axis": "x", "mode": "mean"}, "mode"),
     ({"type": "integral", "name": "i", "component": "water", "colour": "red"}, "colour"),
     ({"type": "integral", "name": "bad name"}, "name"),
+    ({"type": "integral", "name": "i", "component": "water", "quantity": "mass"}, "quantity"),
     ({"type": "spectrum", "name": "s"}, "type"),
 ])
 def test_bad_specs_raise_one_line_naming_the_key(spec, key):

@@ -340,7 +340,8 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
             analysis.load_meta(meta["analysis"])
     atomic_write_text(out_dir / "case.toml", case.to_toml())
 
-    probes = [make_probe(p, grid, components) for p in case.probe_specs()]
+    densities = {c: float(case.materials[c].density) for c in components}
+    probes = [make_probe(p, grid, components, densities) for p in case.probe_specs()]
     pw = ProbeWriter(out_dir, probes, restart_time=restart_time)
     pvd = PvdSeries(out_dir, "fields", restart_time=restart_time)
     vtk_fields = set(case.output.fields)

@@ -657,6 +657,11 @@ class ExtentProbe(_ProbeBase):
 class IntegralProbe(_ProbeBase):
     type: Literal["integral"] = Field(description="integral")
     component: str = Field(description="a material name")
+    # None means "volume"; left out of the written case.toml when unset, so the case files of
+    # runs made before this option existed stay byte-identical
+    quantity: Literal["volume", "kinetic_energy"] | None = Field(
+        None, description='"volume" (the default; m3, m2 in 2D planar) or "kinetic_energy" of the '
+                          'component (J, J/m in 2D planar)')
 
 
 Probe = Annotated[Union[PointProbe, GaugeProbe, LineProbe, ExtentProbe, IntegralProbe], Field(discriminator="type")]

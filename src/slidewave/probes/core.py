@@ -25,8 +25,11 @@ Types (keys; ``name`` and ``type`` always required):
 ``extent``    ``component``, ``axis`` (name or index), ``mode`` ``max``/``min`` (default max),
               ``at`` (optional: 2D a number, 3D [two coords] of the other axes in order),
               ``threshold`` (0.5). Column ``<axis>_<mode>``.
-``integral``  ``component``. Column ``volume``: sum(alpha * cell volume) * full_volume_factor,
-              m^3 (m^2 per unit width in 2D planar).
+``integral``  ``component``, ``quantity`` ``volume`` (default) or ``kinetic_energy``.
+              ``volume``: sum(alpha * cell volume) * full_volume_factor, m^3 (m^2 per unit
+              width in 2D planar). ``kinetic_energy``: sum(rho_c alpha |u|^2 / 2 * cell volume)
+              * full_volume_factor with the component's own density rho_c and the cell-centre
+              velocity (the mean of the two face velocities per axis), J (J/m in 2D planar).
 
 Surface rule of the gauge (Eq. III.31 with droplets removed)
 ------------------------------------------------------------
@@ -357,21 +360,37 @@ def longest_run_only(prof: np.ndarray, threshold: float) -> np.ndarray:
 
 class IntegralProbe(Probe):
     type = "integral"
+    QUANTITIES = ("volume", "kinetic_energy")
 
-    def __init__(self, name, grid, component):
+    def __init__(self, name, grid, component, quantity="volume", density=None):
         super().__init__(name)
+        if quantity not in self.QUANTITIES:
+            raise ValueError(f"probe {name!r} (integral): 'quantity' must be one of "
+                             f"{list(self.QUANTITIES)}, got {quantity!r}")
+        if quantity == "kinetic_energy" and density is None:
+            raise ValueError(f"probe {name!r} (integral): 'quantity' kinetic_energy needs the "
+                             f"density of component {component!r}")
         self.grid = grid
         self.component = component
+        self.quantity = quantity
+        self.density = density
         self.key = f"alpha.{component}"
-        self.columns = ["volume"]
-        self.units = ["m^2" if (grid.ndim == 2 and not grid.axisymmetric) else "m^3"]
+        self.columns = [quantity]
+        planar = grid.ndim == 2 and not grid.axisymmetric
+        self.units = (["m^2" if planar else "m^3"] if quantity == "volume"
+                      else ["J/m" if planar else "J"])
         self._w = np.broadcast_to(grid.cell_volume * grid.full_volume_factor, grid.shape)
 
-    def value(self, alpha: np.ndarray) -> float:
-        return float(np.sum(np.asarray(alpha, dtype=float) * self._w))
+    def value(self, alpha: np.ndarray, u: np.ndarray | None = None) -> float:
+        a = np.asarray(alpha, dtype=float)
+        if self.quantity == "volume":
+            return float(np.sum(a * self._w))
+        speed2 = np.sum(np.asarray(u, dtype=float) ** 2, axis=0)
+        return float(0.5 * self.density * np.sum(a * speed2 * self._w))
 
     def sample(self, fields, t):
-        v = self.value(self._get(fields, self.key))
+        u = self._get(fields, "u") if self.quantity == "kinetic_energy" else None
+        v = self.value(self._get(fields, self.key), u)
         self.final_value = v
         return [[float(t), v]]
 
@@ -384,7 +403,7 @@ _ALLOWED = {
     "gauge": {"x", "component", "level", "threshold", "max_droplet_cells"},
     "line": {"start", "end", "n", "fields", "vectors"},
     "extent": {"component", "axis", "mode", "at", "threshold", "contiguous"},
-    "integral": {"component"},
+    "integral": {"component", "quantity"},
 }
 PROBE_TYPES = tuple(_ALLOWED)
 
@@ -464,8 +483,11 @@ class _Spec:
         return list(v)
 
 
-def make_probe(spec: Mapping[str, Any], grid, components: list[str]) -> Probe:
-    """Build a probe from its dict spec; ValueError (one line, naming the key) if it is bad."""
+def make_probe(spec: Mapping[str, Any], grid, components: list[str],
+               densities: Mapping[str, float] | None = None) -> Probe:
+    """Build a probe from its dict spec; ValueError (one line, naming the key) if it is bad.
+
+    ``densities`` (kg/m^3 per component) is needed by ``integral`` probes of kinetic energy."""
     if not isinstance(spec, Mapping):
         raise ValueError(f"probe spec must be a table/dict, got {type(spec).__name__}")
     name = spec.get("name")
@@ -529,4 +551,8 @@ def make_probe(spec: Mapping[str, Any], grid, components: list[str]) -> Probe:
             raise s.err("contiguous", f"must be true or false, got {contiguous!r}")
         return ExtentProbe(name, grid, comp, axis, mode, at, thr, contiguous)
     # integral
-    return IntegralProbe(name, grid, s.component())
+    comp = s.component()
+    quantity = spec.get("quantity", "volume")
+    if quantity not in IntegralProbe.QUANTITIES:
+        raise s.err("quantity", f"must be one of {list(IntegralProbe.QUANTITIES)}, got {quantity!r}")
+    return IntegralProbe(name, grid, comp, quantity, (densities or {}).get(comp))
