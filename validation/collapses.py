@@ -260,6 +260,32 @@ def settle_time(r: Run, tol=1e-3):
     return float(d[off[-1] + 1, 0]) if off.size else float(d[0, 0])
 
 
+def _inline(v):
+    """A value as TOML inline text (tables, arrays, strings, numbers, booleans)."""
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} = {_inline(x)}" for k, x in v.items()) + "}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_inline(x) for x in v) + "]"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    return json.dumps(v)
+
+
+def with_probe(key, spec: dict) -> str:
+    """An override that keeps the example's probes and adds one (the other runs' case files, and
+    so their cached results, stay as they are)."""
+    base = load_case(examples_dir() / f"{CASES[key][0]}.toml").probe_specs()
+    return "probes=" + _inline(base + [spec])
+
+
+def energy_end(r: Run, frac=0.01, probe="sand_energy"):
+    """(peak kinetic energy [J/m], its time, first time after the peak with KE < frac * peak)."""
+    d = np.loadtxt(r.out / "probes" / f"{probe}.csv", delimiter=",", skiprows=1, ndmin=2)
+    k = int(np.argmax(d[:, 1]))
+    below = np.flatnonzero(d[k:, 1] < frac * d[k, 1])
+    return float(d[k, 1]), float(d[k, 0]), (float(d[k + below[0], 0]) if below.size else np.nan)
+
+
 def rel(a, b):
     return abs(a - b) / abs(b)
 
@@ -579,7 +605,30 @@ def c4_timing():
     for label, r, target, lo, hi in (("C4", c4, "about 0.4 s", 0.3, 0.5), ("a05", a05, "about 0.35 s", 0.25, 0.45)):
         ts = settle_time(r)
         sec.claims.append(Claim(f"{label}: runout within 1 mm of its final value after", f"{ts:.3f} s", f"{target} ({lo}-{hi} s)", lo <= ts <= hi))
+    # a second measure of the end: the slide's kinetic energy (same case plus an energy probe)
+    ke = c4_run(G("timing_c4"), "energy", [with_probe("c4", {"name": "sand_energy", "type": "integral", "component": "sand",
+                                                              "quantity": "kinetic_energy"})])
+    peak, t_peak, t_end = energy_end(ke)
+    d = np.loadtxt(ke.out / "probes" / "sand_energy.csv", delimiter=",", skiprows=1, ndmin=2)
+    at = {t: float(np.interp(t, d[:, 0], d[:, 1])) / peak for t in (0.4, 0.5)}
+    same = rel(ke.probe["runout"], c4.probe["runout"])
+    sec.claims.append(Claim("C4: slide kinetic energy below 1 % of its peak after",
+                            f"{t_end:.3f} s (peak {peak:.3g} J/m at {t_peak:.3f} s; {100 * at[0.4]:.1f} % of it left at 0.4 s, "
+                            f"{100 * at[0.5]:.1f} % at 0.5 s; runout of this run vs the one above: {100 * same:.2g} % apart)",
+                            "report (a second measure of 'the collapse takes about 0.4 s')", None))
+    # does the air's motion keep the toe creeping? the same grid with 100x more viscous air
+    base_mid, air = c4_run(G("grid_c4")[1]), c4_run(G("grid_c4")[1], "air100", ['materials.air.viscosity={model="newtonian", nu=1.48e-3}'])
+    sec.claims.append(Claim(f"C4 {base_mid.s['cells'][0]}x{base_mid.s['cells'][1]}: air nu 1.48e-5 vs 1.48e-3 m2/s",
+                            f"runout settled after {settle_time(base_mid):.3f} / {settle_time(air):.3f} s, final runout {f3(base_mid.probe['runout'])} / "
+                            f"{f3(air.probe['runout'])} m ({pct(rel(air.probe['runout'], base_mid.probe['runout']))}), largest runout before the end "
+                            f"{f3(_max_runout(base_mid))} / {f3(_max_runout(air))} m",
+                            "report (is the late settling the air's doing?)", None))
     return sec
+
+
+def _max_runout(r: Run):
+    d = np.loadtxt(r.out / "probes" / "runout.csv", delimiter=",", skiprows=1, ndmin=2)
+    return float(d[:, 1].max())
 
 
 EXPERIMENTS = {f.__name__: f for f in (criteria_a05, criteria_a2, criteria_ring, dissipation, shear_bands, grid_c4, grid_a05,

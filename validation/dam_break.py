@@ -14,6 +14,7 @@ import numpy as np
 
 from slidewave import examples_dir
 from slidewave.io.case import load_case
+from slidewave.io.vtk import read_pvd, read_vtr
 from slidewave.runner import run_case
 
 HERE = Path(__file__).parent
@@ -28,6 +29,21 @@ OTHER = {k: np.loadtxt(HERE / "data" / f, delimiter=",", comments="#", skiprows=
 def front(out: Path):
     d = np.loadtxt(out / "probes" / "front.csv", delimiter=",", skiprows=1)
     return d[:, 0] * np.sqrt(2 * G / A), d[:, 1] / A
+
+
+def energy_ratio(out: Path, t_from=0.1, t_to=0.25):
+    """Water kinetic energy (probe) over the potential energy released, rho g (int alpha z dV at
+    t = 0 minus at t) with cell-centre heights, at the output frames in [t_from, t_to] s (before
+    the front reaches the wall at t ~ 0.27 s). 1 = no energy dissipated."""
+    ke = np.loadtxt(out / "probes" / "water_kinetic_energy.csv", delimiter=",", skiprows=1)
+    pe = []
+    for t, path in read_pvd(out / "fields.pvd"):
+        (x, z), f = read_vtr(path)
+        zc = 0.5 * (z[1:] + z[:-1])
+        pe.append((t, 1000.0 * G * float(np.sum(f["alpha.water"] * zc[None, :])) * (x[1] - x[0]) * (z[1] - z[0])))
+    t, pe = np.array(pe).T
+    sel = (t >= t_from - 1e-9) & (t <= t_to + 1e-9)
+    return t[sel], np.interp(t[sel], ke[:, 0], ke[:, 1]) / (pe[0] - pe[sel])
 
 
 def errors(T, Z, data=MM):
@@ -118,6 +134,14 @@ def main(quick: bool = False):
         lines.append(f"- {name}: {' '.join(f'{100 * x:+.1f}' for x in e)} %")
     lines += ["", f"Floor friction, the air's density and the time step move the front by at most {100 * moved:.1f} "
                   "points."]
+    lines += ["", "Energy: the water's kinetic energy over the potential energy it has released (1 = nothing "
+                  "dissipated), at the output frames t = 0.1 ... 0.25 s, before the front reaches the wall:"]
+    for key, (out, s) in results.items():
+        t, r = energy_ratio(out)
+        lines.append(f"- {key}: {r.min():.4f} ... {r.max():.4f} (at t = 0.25 s: {r[-1]:.4f})")
+    lines += ["", "Near 1 means the computed collapse dissipates almost nothing before the impact, as an inviscid "
+                  "collapse would; whether the experiments' slower fronts come from losses this 2D laminar model has "
+                  "no place for (the gate's removal, the tank's side walls) is a hypothesis, not measured here."]
     lines += ["", "The issue's 5 % target is not met (tests/test_runs.py keeps it as a strict xfail)."]
     (HERE / "dam_break.md").write_text("\n".join(lines) + "\n")
     try:
