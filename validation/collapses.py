@@ -4,8 +4,8 @@ and the run time of the subaerial collapse C4 (Figs. II.16-II.21, sec. II.3.1).
 
     .venv/bin/python validation/collapses.py [--quick] [--only NAME[,NAME]] [--out DIR] [--force]
 
-NAME: criteria_a05 criteria_a2 criteria_ring dissipation shear_bands grid_c4 grid_a05 timestep
-thesis_mode nu_max smooth_base c4_timing (dissipation / shear_bands reuse the criteria runs).
+NAME: criteria_a05 criteria_a2 criteria_ring shape_measures dissipation shear_bands grid_c4 grid_a05 timestep
+thesis_mode nu_max smooth_base c4_timing (shape_measures / dissipation / shear_bands reuse the criteria runs).
 Writes validation/collapses.md (every measured number and one PASS / FAIL / INFO line per claim)
 and validation/collapses_*.png. Runs go to DIR/<name> (default validation/runs/collapses); a run
 whose summary.json says "completed" for the same case.toml is reused unless --force.
@@ -438,6 +438,40 @@ def criteria_ring():
     return criteria("ring", "Figs. I.13-I.15")
 
 
+def shape_measures():
+    """The thesis gives its shape differences as "not more than 1 %" (a = 1/2, ring) and "about
+    5 %" (a = 2) without naming the measure: the three criteria runs under three measures."""
+    sec = Section("Which shape measure gives the thesis' 1 % / 5 %? (Figs. I.6, I.9, I.13)",
+                  ["case", "criterion", "max dz/h0", "L1(h) (per column)", "volume of the difference / pile volume", "thesis"],
+                  notes=["Final piles against DP. max dz/h0 is the measure of the must-show lines above; L1(h) = sum |h - h_DP| / "
+                         "sum h_DP over the columns; the volume measure weights each column by r (axisymmetric), i.e. the volume "
+                         "between the two surfaces over the DP pile's volume."])
+    thesis = {"a05": "< 1 %", "ring": "< 1 %", "a2": "about 5 %"}
+    worst = {}
+    for key in ("a05", "ring", "a2"):
+        cells, h0 = G(key), CASES[key][1]
+        extra = ["output.every=0.025"] if key == "ring" else []
+        ref = profile(crit_run(key, cells, "DP", extra))
+        for c in ("MC", "MN"):
+            p = profile(crit_run(key, cells, c, extra))
+            dz, l1 = shape_diff(p, ref, h0)
+            (za, ha), (zb, hb) = _on_ref_columns(p, ref)
+            vol = float(np.sum(ref["x"] * np.abs(ha - hb)) / np.sum(ref["x"] * hb))
+            worst[key] = [max(a, b) for a, b in zip(worst.get(key, [0, 0, 0]), (dz, l1, vol))]
+            sec.rows.append([key, c, pct(dz), pct(l1), pct(vol), thesis[key]])
+    for i, name in enumerate(("max dz/h0", "L1(h)", "volume")):
+        sec.claims.append(Claim(f"largest MC/MN vs DP difference by {name}",
+                                ", ".join(f"{k} {pct(v[i])}" for k, v in worst.items()),
+                                "report (thesis: a05 and ring < 1 %, a2 about 5 %)", None))
+    low = lambda i: max(worst["a05"][i], worst["ring"][i])
+    sec.notes.append(f"By max dz/h0 the tall column differs by {pct(worst['a2'][0])} against the thesis' 5 %, and the low "
+                     f"collapses by up to {pct(low(0))}; by the two integral measures the tall column differs by "
+                     f"{pct(worst['a2'][1])} / {pct(worst['a2'][2])} and the low collapses by up to {pct(low(1))} / {pct(low(2))}. "
+                     "The thesis' pair of numbers fits an integral measure better than the largest local height difference; "
+                     "the must-show lines keep max dz/h0, the strictest of the three.")
+    return sec
+
+
 def dissipation():
     from slidewave.analysis.plots import plot_dissipation_histogram
 
@@ -631,7 +665,7 @@ def _max_runout(r: Run):
     return float(d[:, 1].max())
 
 
-EXPERIMENTS = {f.__name__: f for f in (criteria_a05, criteria_a2, criteria_ring, dissipation, shear_bands, grid_c4, grid_a05,
+EXPERIMENTS = {f.__name__: f for f in (criteria_a05, criteria_a2, criteria_ring, shape_measures, dissipation, shear_bands, grid_c4, grid_a05,
                                       timestep, thesis_mode, nu_max, smooth_base, c4_timing)}
 
 
