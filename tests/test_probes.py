@@ -185,9 +185,27 @@ def test_integral_kinetic_energy_against_analytic_fields():
     assert pv.columns == ["volume"] and pv.sample({"alpha.slide": cyl}, 0)[0][1] == pytest.approx(math.pi * r0 ** 2 * h0, rel=1e-12)
 
 
-def test_integral_kinetic_energy_needs_the_density():
+def test_integral_potential_energy_against_analytic_fields():
+    """-rho_c sum(alpha (g . x_c) dV): rho g V z_centroid for a box (2D) and a cylinder
+    (axisymmetric); cell-centre heights are exact for fractions that are 0 or 1 per cell."""
+    X, Z = G2.mesh()
+    box = ((X < 0.4) & (Z < 0.2)).astype(float)
+    p = make_probe({"type": "integral", "name": "P", "component": "water", "quantity": "potential_energy"},
+                   G2, COMPS, {"water": 1000.0}, (0.0, -9.81))
+    assert p.columns == ["potential_energy"] and p.units == ["J/m"]
+    assert p.sample({"alpha.water": box}, 0)[0][1] == pytest.approx(1000.0 * 9.81 * 0.4 * 0.2 * 0.1, rel=1e-12)
+    R, Z = GA.mesh()
+    r0, h0 = 0.2, 0.1
+    cyl = ((R < r0) & (Z < h0)).astype(float)
+    pa = make_probe({"type": "integral", "name": "P", "component": "slide", "quantity": "potential_energy"},
+                    GA, COMPS, {"slide": 1500.0}, (0.0, -9.81))
+    assert pa.sample({"alpha.slide": cyl}, 0)[0][1] == pytest.approx(1500.0 * 9.81 * math.pi * r0 ** 2 * h0 * h0 / 2, rel=1e-12)
+
+
+@pytest.mark.parametrize("quantity", ["kinetic_energy", "potential_energy"])
+def test_integral_energy_needs_the_density(quantity):
     with pytest.raises(ValueError, match="'quantity'.*density"):
-        make_probe({"type": "integral", "name": "E", "component": "water", "quantity": "kinetic_energy"}, G2, COMPS)
+        make_probe({"type": "integral", "name": "E", "component": "water", "quantity": quantity}, G2, COMPS)
 
 
 # ---------------------------------------------------------------------------------- line

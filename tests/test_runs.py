@@ -52,24 +52,17 @@ def test_dam_break_front_runs_ahead_of_experiment_by_a_bounded_amount(dam_break_
 
 def test_dam_break_kinetic_energy_matches_the_released_potential_energy(dam_break_run):
     """Before the front reaches the wall the collapse is nearly inviscid: the water's kinetic
-    energy (the integral probe, quantity = "kinetic_energy") equals the potential energy it has
-    released, rho g (int alpha z dV at t = 0 minus at t), to 1 % from t = 0.1 s on. The air's
-    share (density 1 against 1000) is below 0.2 %; potential energies use cell-centre heights,
-    good to a few 1e-3 J of the 1.6-3 J released by then."""
-    from slidewave.io.vtk import read_pvd, read_vtr
-
+    energy equals the potential energy it has released (both integral probes, every step) to
+    1 % from t = 0.1 s on. The air's share (density 1 against 1000) is below 0.2 %; the
+    potential energy uses cell-centre heights, good to a few 1e-3 J of the 1.6-3 J released."""
     out, s = dam_break_run
     ke = np.loadtxt(out / "probes" / "water_kinetic_energy.csv", delimiter=",", skiprows=1)
+    pe = np.loadtxt(out / "probes" / "water_potential_energy.csv", delimiter=",", skiprows=1)
+    assert np.array_equal(ke[:, 0], pe[:, 0])
     assert s["probes"]["water_kinetic_energy"] == pytest.approx(ke[-1, 1], rel=1e-12)
-    pe = []
-    for t, path in read_pvd(out / "fields.pvd"):
-        (x, z), f = read_vtr(path)
-        zc = 0.5 * (z[1:] + z[:-1])
-        pe.append((t, 1000.0 * 9.81 * float(np.sum(f["alpha.water"] * zc[None, :])) * (x[1] - x[0]) * (z[1] - z[0])))
-    t, pe = np.array(pe).T
-    late = t >= 0.1
-    ratio = np.interp(t[late], ke[:, 0], ke[:, 1]) / (pe[0] - pe[late])
-    assert late.sum() >= 5 and np.all(np.abs(ratio - 1) < 0.01), ratio
+    late = ke[:, 0] >= 0.1
+    ratio = ke[late, 1] / (pe[0, 1] - pe[late, 1])
+    assert late.sum() >= 50 and np.all(np.abs(ratio - 1) < 0.01), (ratio.min(), ratio.max())
 
 
 @pytest.mark.xfail(strict=True, reason="front 10-18 % ahead of Martin & Moyce at every resolution tried "

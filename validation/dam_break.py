@@ -14,7 +14,6 @@ import numpy as np
 
 from slidewave import examples_dir
 from slidewave.io.case import load_case
-from slidewave.io.vtk import read_pvd, read_vtr
 from slidewave.runner import run_case
 
 HERE = Path(__file__).parent
@@ -32,18 +31,12 @@ def front(out: Path):
 
 
 def energy_ratio(out: Path, t_from=0.1, t_to=0.25):
-    """Water kinetic energy (probe) over the potential energy released, rho g (int alpha z dV at
-    t = 0 minus at t) with cell-centre heights, at the output frames in [t_from, t_to] s (before
-    the front reaches the wall at t ~ 0.27 s). 1 = no energy dissipated."""
-    ke = np.loadtxt(out / "probes" / "water_kinetic_energy.csv", delimiter=",", skiprows=1)
-    pe = []
-    for t, path in read_pvd(out / "fields.pvd"):
-        (x, z), f = read_vtr(path)
-        zc = 0.5 * (z[1:] + z[:-1])
-        pe.append((t, 1000.0 * G * float(np.sum(f["alpha.water"] * zc[None, :])) * (x[1] - x[0]) * (z[1] - z[0])))
-    t, pe = np.array(pe).T
-    sel = (t >= t_from - 1e-9) & (t <= t_to + 1e-9)
-    return t[sel], np.interp(t[sel], ke[:, 0], ke[:, 1]) / (pe[0] - pe[sel])
+    """Water kinetic energy over the potential energy released since t = 0 (both integral
+    probes, every step) for t in [t_from, t_to] s, before the front reaches the wall at
+    t ~ 0.27 s. 1 = no energy dissipated."""
+    ke, pe = (np.loadtxt(out / "probes" / f"water_{q}_energy.csv", delimiter=",", skiprows=1) for q in ("kinetic", "potential"))
+    sel = (ke[:, 0] >= t_from - 1e-9) & (ke[:, 0] <= t_to + 1e-9)
+    return ke[sel, 0], ke[sel, 1] / (pe[0, 1] - pe[sel, 1])
 
 
 def errors(T, Z, data=MM):
@@ -135,7 +128,7 @@ def main(quick: bool = False):
     lines += ["", f"Floor friction, the air's density and the time step move the front by at most {100 * moved:.1f} "
                   "points."]
     lines += ["", "Energy: the water's kinetic energy over the potential energy it has released (1 = nothing "
-                  "dissipated), at the output frames t = 0.1 ... 0.25 s, before the front reaches the wall:"]
+                  "dissipated), every step in t = 0.1 ... 0.25 s, before the front reaches the wall:"]
     for key, (out, s) in results.items():
         t, r = energy_ratio(out)
         lines.append(f"- {key}: {r.min():.4f} ... {r.max():.4f} (at t = 0.25 s: {r[-1]:.4f})")

@@ -341,7 +341,7 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
     atomic_write_text(out_dir / "case.toml", case.to_toml())
 
     densities = {c: float(case.materials[c].density) for c in components}
-    probes = [make_probe(p, grid, components, densities) for p in case.probe_specs()]
+    probes = [make_probe(p, grid, components, densities, case.gravity) for p in case.probe_specs()]
     pw = ProbeWriter(out_dir, probes, restart_time=restart_time)
     pvd = PvdSeries(out_dir, "fields", restart_time=restart_time)
     vtk_fields = set(case.output.fields)

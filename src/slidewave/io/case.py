@@ -659,9 +659,9 @@ class IntegralProbe(_ProbeBase):
     component: str = Field(description="a material name")
     # None means "volume"; left out of the written case.toml when unset, so the case files of
     # runs made before this option existed stay byte-identical
-    quantity: Literal["volume", "kinetic_energy"] | None = Field(
-        None, description='"volume" (the default; m3, m2 in 2D planar) or "kinetic_energy" of the '
-                          'component (J, J/m in 2D planar)')
+    quantity: Literal["volume", "kinetic_energy", "potential_energy"] | None = Field(
+        None, description='"volume" (the default; m3, m2 in 2D planar), "kinetic_energy" or '
+                          '"potential_energy" (zero at the origin) of the component (J, J/m in 2D planar)')
 
 
 Probe = Annotated[Union[PointProbe, GaugeProbe, LineProbe, ExtentProbe, IntegralProbe], Field(discriminator="type")]

@@ -25,11 +25,14 @@ Types (keys; ``name`` and ``type`` always required):
 ``extent``    ``component``, ``axis`` (name or index), ``mode`` ``max``/``min`` (default max),
               ``at`` (optional: 2D a number, 3D [two coords] of the other axes in order),
               ``threshold`` (0.5). Column ``<axis>_<mode>``.
-``integral``  ``component``, ``quantity`` ``volume`` (default) or ``kinetic_energy``.
-              ``volume``: sum(alpha * cell volume) * full_volume_factor, m^3 (m^2 per unit
-              width in 2D planar). ``kinetic_energy``: sum(rho_c alpha |u|^2 / 2 * cell volume)
-              * full_volume_factor with the component's own density rho_c and the cell-centre
-              velocity (the mean of the two face velocities per axis), J (J/m in 2D planar).
+``integral``  ``component``, ``quantity`` ``volume`` (default), ``kinetic_energy`` or
+              ``potential_energy``. ``volume``: sum(alpha * cell volume) * full_volume_factor,
+              m^3 (m^2 per unit width in 2D planar). ``kinetic_energy``: sum(rho_c alpha |u|^2
+              / 2 * cell volume) * full_volume_factor with the component's own density rho_c and
+              the cell-centre velocity (the mean of the two face velocities per axis);
+              ``potential_energy``: -sum(rho_c alpha (g . x_c) * cell volume) *
+              full_volume_factor, zero at the origin, x_c the cell centre (a partly filled
+              cell's fluid counts at its centre); both J (J/m in 2D planar).
 
 Surface rule of the gauge (Eq. III.31 with droplets removed)
 ------------------------------------------------------------
@@ -360,16 +363,16 @@ def longest_run_only(prof: np.ndarray, threshold: float) -> np.ndarray:
 
 class IntegralProbe(Probe):
     type = "integral"
-    QUANTITIES = ("volume", "kinetic_energy")
+    QUANTITIES = ("volume", "kinetic_energy", "potential_energy")
 
-    def __init__(self, name, grid, component, quantity="volume", density=None):
+    def __init__(self, name, grid, component, quantity="volume", density=None, gravity=None):
         super().__init__(name)
         if quantity not in self.QUANTITIES:
             raise ValueError(f"probe {name!r} (integral): 'quantity' must be one of "
                              f"{list(self.QUANTITIES)}, got {quantity!r}")
-        if quantity == "kinetic_energy" and density is None:
-            raise ValueError(f"probe {name!r} (integral): 'quantity' kinetic_energy needs the "
-                             f"density of component {component!r}")
+        if quantity != "volume" and (density is None or (quantity == "potential_energy" and gravity is None)):
+            raise ValueError(f"probe {name!r} (integral): 'quantity' {quantity} needs the density of "
+                             f"component {component!r}" + (" and the gravity vector" if quantity == "potential_energy" else ""))
         self.grid = grid
         self.component = component
         self.quantity = quantity
@@ -380,13 +383,17 @@ class IntegralProbe(Probe):
         self.units = (["m^2" if planar else "m^3"] if quantity == "volume"
                       else ["J/m" if planar else "J"])
         self._w = np.broadcast_to(grid.cell_volume * grid.full_volume_factor, grid.shape)
+        if quantity == "potential_energy":
+            # -g . x per cell (J/kg), fixed for the run
+            self._height = -sum(float(g) * x for g, x in zip(gravity, grid.mesh()))
 
     def value(self, alpha: np.ndarray, u: np.ndarray | None = None) -> float:
-        a = np.asarray(alpha, dtype=float)
+        a = np.asarray(alpha, dtype=float) * self._w
         if self.quantity == "volume":
-            return float(np.sum(a * self._w))
-        speed2 = np.sum(np.asarray(u, dtype=float) ** 2, axis=0)
-        return float(0.5 * self.density * np.sum(a * speed2 * self._w))
+            return float(np.sum(a))
+        if self.quantity == "potential_energy":
+            return float(self.density * np.sum(a * self._height))
+        return float(0.5 * self.density * np.sum(a * np.sum(np.asarray(u, dtype=float) ** 2, axis=0)))
 
     def sample(self, fields, t):
         u = self._get(fields, "u") if self.quantity == "kinetic_energy" else None
@@ -484,10 +491,11 @@ class _Spec:
 
 
 def make_probe(spec: Mapping[str, Any], grid, components: list[str],
-               densities: Mapping[str, float] | None = None) -> Probe:
+               densities: Mapping[str, float] | None = None, gravity: Sequence[float] | None = None) -> Probe:
     """Build a probe from its dict spec; ValueError (one line, naming the key) if it is bad.
 
-    ``densities`` (kg/m^3 per component) is needed by ``integral`` probes of kinetic energy."""
+    ``densities`` (kg/m^3 per component) and ``gravity`` (m/s^2, one number per axis) are what
+    ``integral`` probes of energy need."""
     if not isinstance(spec, Mapping):
         raise ValueError(f"probe spec must be a table/dict, got {type(spec).__name__}")
     name = spec.get("name")
@@ -552,7 +560,4 @@ def make_probe(spec: Mapping[str, Any], grid, components: list[str],
         return ExtentProbe(name, grid, comp, axis, mode, at, thr, contiguous)
     # integral
     comp = s.component()
-    quantity = spec.get("quantity", "volume")
-    if quantity not in IntegralProbe.QUANTITIES:
-        raise s.err("quantity", f"must be one of {list(IntegralProbe.QUANTITIES)}, got {quantity!r}")
-    return IntegralProbe(name, grid, comp, quantity, (densities or {}).get(comp))
+    return IntegralProbe(name, grid, comp, spec.get("quantity", "volume"), (densities or {}).get(comp), gravity)
