@@ -253,9 +253,14 @@ def lode_census(r: Run, beyond: float):
     return {"range": fin(rng), "cells": n, "below": below, "above": above, "interior": fin(inner)}
 
 
+def series(r: Run, probe: str):
+    """A scalar probe's time series: rows (t [s], value)."""
+    return np.loadtxt(r.out / "probes" / f"{probe}.csv", delimiter=",", skiprows=1, ndmin=2)
+
+
 def settle_time(r: Run, tol=1e-3):
     """Time after which the runout probe stays within tol [m] of its final value."""
-    d = np.loadtxt(r.out / "probes" / "runout.csv", delimiter=",", skiprows=1, ndmin=2)
+    d = series(r, "runout")
     off = np.flatnonzero(~(np.abs(d[:, 1] - d[-1, 1]) < tol))
     return float(d[off[-1] + 1, 0]) if off.size else float(d[0, 0])
 
@@ -278,9 +283,8 @@ def with_probe(key, spec: dict) -> str:
     return "probes=" + _inline(base + [spec])
 
 
-def energy_end(r: Run, frac=0.01, probe="sand_energy"):
-    """(peak kinetic energy [J/m], its time, first time after the peak with KE < frac * peak)."""
-    d = np.loadtxt(r.out / "probes" / f"{probe}.csv", delimiter=",", skiprows=1, ndmin=2)
+def energy_end(d, frac=0.01):
+    """(peak, its time, first time after the peak below frac * peak) of an energy series d."""
     k = int(np.argmax(d[:, 1]))
     below = np.flatnonzero(d[k:, 1] < frac * d[k, 1])
     return float(d[k, 1]), float(d[k, 0]), (float(d[k + below[0], 0]) if below.size else np.nan)
@@ -642,8 +646,8 @@ def c4_timing():
     # a second measure of the end: the slide's kinetic energy (same case plus an energy probe)
     ke = c4_run(G("timing_c4"), "energy", [with_probe("c4", {"name": "sand_energy", "type": "integral", "component": "sand",
                                                               "quantity": "kinetic_energy"})])
-    peak, t_peak, t_end = energy_end(ke)
-    d = np.loadtxt(ke.out / "probes" / "sand_energy.csv", delimiter=",", skiprows=1, ndmin=2)
+    d = series(ke, "sand_energy")
+    peak, t_peak, t_end = energy_end(d)
     at = {t: float(np.interp(t, d[:, 0], d[:, 1])) / peak for t in (0.4, 0.5)}
     same = rel(ke.probe["runout"], c4.probe["runout"])
     sec.claims.append(Claim("C4: slide kinetic energy below 1 % of its peak after",
@@ -655,14 +659,10 @@ def c4_timing():
     sec.claims.append(Claim(f"C4 {base_mid.s['cells'][0]}x{base_mid.s['cells'][1]}: air nu 1.48e-5 vs 1.48e-3 m2/s",
                             f"runout settled after {settle_time(base_mid):.3f} / {settle_time(air):.3f} s, final runout {f3(base_mid.probe['runout'])} / "
                             f"{f3(air.probe['runout'])} m ({pct(rel(air.probe['runout'], base_mid.probe['runout']))}), largest runout before the end "
-                            f"{f3(_max_runout(base_mid))} / {f3(_max_runout(air))} m",
+                            f"{f3(series(base_mid, 'runout')[:, 1].max())} / {f3(series(air, 'runout')[:, 1].max())} m",
                             "report (is the late settling the air's doing?)", None))
     return sec
 
-
-def _max_runout(r: Run):
-    d = np.loadtxt(r.out / "probes" / "runout.csv", delimiter=",", skiprows=1, ndmin=2)
-    return float(d[:, 1].max())
 
 
 EXPERIMENTS = {f.__name__: f for f in (criteria_a05, criteria_a2, criteria_ring, shape_measures, dissipation, shear_bands, grid_c4, grid_a05,
