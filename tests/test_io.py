@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import warnings
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -241,12 +242,14 @@ def test_plot_run_writes_pngs(tmp_path):
             h = 0.15 + 0.02 * np.sin(10 * X - t)
             slide = ((X < 0.15 + 0.2 * t) & (Z < 0.08)).astype(float)
             water = np.clip(0.5 + (h - Z) / 0.05, 0, 1) * (1 - slide)
-            u = np.stack([np.sin(Z * 10), -np.cos(X * 10)]) * 0.1
+            u = np.stack([np.sin(Z * 10), -np.cos(X * 10)]) * 0.1 * (t > 0)  # at rest at t = 0
             fields = {"alpha.water": water, "alpha.slide": slide, "alpha.air": 1 - water - slide,
                       "p": 1e3 * 9.81 * (0.3 - Z), "u": u}
             series.write(grid, fields, t)
             pw.sample(fields, t)
-    paths = plot_run(tmp_path, max_snapshots=2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # e.g. quiver's autoscale of an all-zero field
+        paths = plot_run(tmp_path, max_snapshots=2)
     names = sorted(p.name for p in paths)
     assert names == ["fields_000000.png", "fields_000002.png", "probe_P1.png", "probe_S1.png"]
     for p in paths:

@@ -89,8 +89,9 @@ def plot_snapshot(vtr_path: str | os.PathLike, png_path: str | os.PathLike) -> P
             _, uh, uz = vel
             sx = max(1, len(xc) // 24)
             sz = max(1, len(zc) // 12)
-            ax.quiver(xc[::sx], zc[::sz], uh[::sx, ::sz].T, uz[::sx, ::sz].T, color="white",
-                      angles="xy", pivot="mid")
+            qh, qz = uh[::sx, ::sz], uz[::sx, ::sz]
+            if np.any(qh) or np.any(qz):  # a fluid at rest has no arrows (autoscale would divide by 0)
+                ax.quiver(xc[::sx], zc[::sz], qh.T, qz.T, color="white", angles="xy", pivot="mid")
             for aa in alphas.values():
                 if min(aa.shape) >= 2 and aa.min() < 0.5 < aa.max():
                     ax.contour(xc, zc, aa.T, levels=[0.5], colors="cyan", linewidths=0.8)
