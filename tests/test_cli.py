@@ -95,6 +95,20 @@ def test_run_passes_the_case_to_the_runner_and_maps_failures(monkeypatch, tmp_pa
     assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
 
 
+def test_steal_fraction_from_proc_stat(tmp_path):
+    """The steal share between two /proc/stat readings: 25 of 100 ticks stolen here."""
+    from slidewave.bench import cpu_times, steal_fraction
+
+    stat = tmp_path / "stat"
+    stat.write_text("cpu  100 0 50 800 0 0 0 50 0 0\ncpu0 1 2 3\n")
+    a = cpu_times(stat)
+    stat.write_text("cpu  140 0 60 825 0 0 0 75 0 0\ncpu0 1 2 3\n")
+    b = cpu_times(stat)
+    assert a == (100, 0, 50, 800, 0, 0, 0, 50)
+    assert steal_fraction(a, b) == pytest.approx(0.25, abs=1e-15)
+    assert cpu_times(tmp_path / "missing") is None and steal_fraction(None, b) is None
+
+
 def test_bench_case_reports_the_contract_keys():
     """`slidewave bench` figures for one small grid: the JSON keys scripts read, the best batch
     no slower than the median, cell-steps/s consistent with the step time, iterations counted."""
@@ -104,8 +118,9 @@ def test_bench_case_reports_the_contract_keys():
     r = bench_case((64, 32), examples_dir() / "dam_break.toml", warm_time=0.01, repeats=3, batch=2)
     for key in ("cells", "ncells", "compile_s", "step_s", "cell_steps_per_s", "step_best_s",
                 "cell_steps_per_s_best", "advect_s", "viscous_s", "pressure_s", "pressure_iterations",
-                "viscous_iterations", "dt_s", "warm_steps"):
+                "viscous_iterations", "dt_s", "warm_steps", "host_steal_fraction"):
         assert key in r
+    assert r["host_steal_fraction"] is None or 0.0 <= r["host_steal_fraction"] <= 1.0
     assert r["ncells"] == 64 * 32 and r["warm_steps"] > 0
     assert 0 < r["step_best_s"] <= r["step_s"]
     assert abs(r["cell_steps_per_s"] * r["step_s"] - r["ncells"]) < 1e-6 * r["ncells"]

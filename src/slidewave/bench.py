@@ -4,7 +4,8 @@ For each grid: compile time of the whole step (apart from running), median wall 
 over batches of steps from a moving state (t = 0.1 s, the collapse under way), the same for
 the three phases (advection = VOF + momentum, viscous solve, pressure solve), the CG
 iterations, and cell-steps per second. Medians over several batches, because these machines
-are shared and noisy; the best batch of the whole step is reported beside the median.
+are shared and noisy; the best batch of the whole step is reported beside the median, and the
+share of CPU time stolen by the hypervisor during the timing (``host_steal_fraction``, Linux).
 """
 from __future__ import annotations
 
@@ -19,6 +20,31 @@ import numpy as np
 
 RESOLUTIONS = ((64, 32), (128, 64), (256, 128))
 QUICK = ((64, 32), (128, 64))
+
+
+def cpu_times(path: str | Path = "/proc/stat") -> tuple[int, ...] | None:
+    """The machine's CPU time counters (user nice system idle iowait irq softirq steal), in
+    clock ticks, from the first line of /proc/stat; None where there is no such file."""
+    try:
+        with open(path) as f:
+            fields = f.readline().split()
+    except OSError:
+        return None
+    if not fields or fields[0] != "cpu" or len(fields) < 9:
+        return None
+    return tuple(int(x) for x in fields[1:9])
+
+
+def steal_fraction(before, after) -> float | None:
+    """Share of the CPU time between two ``cpu_times`` readings that the hypervisor gave to
+    other guests (steal). A high value explains slow timings on a shared virtual machine; a low
+    one does not rule out neighbours (shared caches and memory bandwidth do not show as steal:
+    measured here, a 64x32 step at 2.9 ms with 0 % steal against 1.5 ms an hour earlier)."""
+    if before is None or after is None:
+        return None
+    d = [b - a for a, b in zip(before, after)]
+    total = sum(d)
+    return d[7] / total if total > 0 else None
 
 
 def _batch_times(fn, args, repeats: int, batch: int) -> list[float]:
@@ -57,7 +83,9 @@ def bench_case(cells, case_path: Path, warm_time: float = 0.1, repeats: int = 9,
     # the step itself, from the moving state, without outputs
     # the median is the figure of record; the best batch says what the code does when the
     # shared host steals no time (on these machines a batch can take 2x the best)
+    cpu0 = cpu_times()
     ts = _batch_times(lambda st: compiled(st, geom, jnp.asarray(10.0)), (s,), repeats, batch)
+    steal = steal_fraction(cpu0, cpu_times())
     t_step, t_best = float(np.median(ts)), float(min(ts))
     s1, info = compiled(s, geom, jnp.asarray(10.0))
     # phases, each compiled on its own from the same state
@@ -78,6 +106,7 @@ def bench_case(cells, case_path: Path, warm_time: float = 0.1, repeats: int = 9,
         "advect_s": t_adv, "viscous_s": t_visc, "pressure_s": t_proj,
         "pressure_iterations": int(info.p_iter), "viscous_iterations": int(info.v_iter),
         "dt_s": float(info.dt), "warm_steps": nsteps,
+        "host_steal_fraction": steal,  # during the whole-step timing; None off Linux
     }
 
 
@@ -98,13 +127,18 @@ def main(quick: bool = False, json_out: Path | None = None) -> list[dict]:
         console.print(f"  {cells[0]}x{cells[1]}: {r['cell_steps_per_s']:.3g} cell-steps/s")
     t = Table(title="dam break, median per step (best batch beside it)")
     for col in ("cells", "cell-steps/s", "step ms", "best step ms", "advect ms", "viscous ms", "pressure ms",
-                "CG it p/v", "compile s"):
+                "CG it p/v", "compile s", "steal %"):
         t.add_column(col)
     for r in rows:
         t.add_row(f"{r['cells'][0]}x{r['cells'][1]}", f"{r['cell_steps_per_s']:.3g}", f"{1e3 * r['step_s']:.2f}", f"{1e3 * r['step_best_s']:.2f}",
                   f"{1e3 * r['advect_s']:.2f}", f"{1e3 * r['viscous_s']:.2f}", f"{1e3 * r['pressure_s']:.2f}",
-                  f"{r['pressure_iterations']}/{r['viscous_iterations']}", f"{r['compile_s']:.1f}")
+                  f"{r['pressure_iterations']}/{r['viscous_iterations']}", f"{r['compile_s']:.1f}",
+                  "-" if r["host_steal_fraction"] is None else f"{100 * r['host_steal_fraction']:.0f}")
     console.print(t)
+    stolen = [r["host_steal_fraction"] for r in rows if r["host_steal_fraction"] is not None]
+    if stolen and max(stolen) > 0.05:
+        console.print(f"[yellow]the host gave up to {100 * max(stolen):.0f} % of its CPU time to other guests during "
+                      "the timings (steal %): these figures are lower than the code's[/yellow]")
     if json_out is not None:
         Path(json_out).write_text(json.dumps(rows, indent=2))
     return rows
