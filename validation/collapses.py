@@ -146,9 +146,17 @@ def tag(key, cells, t):
     return f"{key}_{cells[0]}x{cells[1]}_{t}"
 
 
+def crit_extra(key):
+    """Overrides every criteria run of a case has: the ring's Lode extremes appear in single
+    surface cells at single times, so it is sampled finely."""
+    return ["output.every=0.025"] if key == "ring" else []
+
+
 def crit_run(key, cells, crit="DP", extra=(), extra_tag=""):
+    """A run of the cylinder or ring examples with a yield criterion; ``extra`` overrides on top
+    (tagged ``extra_tag`` in the run's name). The same case, whichever experiment asks first."""
     visc = f'materials.sand.viscosity={{model="{CRITERIA[crit]}", phi=36.5, nu_min=1e-5, nu_max=1.0}}'
-    return run(tag(key, cells, crit + extra_tag), key, cells_ov(cells) + [visc] + list(extra))
+    return run(tag(key, cells, crit + extra_tag), key, cells_ov(cells) + [visc] + crit_extra(key) + list(extra))
 
 
 def c4_run(cells, t="base", extra=()):
@@ -194,11 +202,15 @@ def _on_ref_columns(p, ref):
     return (za, ha), (zb, hb)
 
 
-def shape_diff(p, ref, h0):
+def shape_diff(p, ref, h0, volume=False):
     """(max |z_s - z_s,ref| / h0, sum |h - h_ref| / sum h_ref) of the main piles on the columns
-    of ref."""
+    of ref; with ``volume`` also sum x |h - h_ref| / sum x h_ref (x = r: the volume between the
+    surfaces over ref's pile volume in axisymmetric mode)."""
     (za, ha), (zb, hb) = _on_ref_columns(p, ref)
-    return float(np.max(np.abs(za - zb)) / h0), float(np.abs(ha - hb).sum() / hb.sum())
+    out = (float(np.max(np.abs(za - zb)) / h0), float(np.abs(ha - hb).sum() / hb.sum()))
+    if volume:
+        out += (float(np.sum(ref["x"] * np.abs(ha - hb)) / np.sum(ref["x"] * hb)),)
+    return out
 
 
 def film_free_diff(p, ref, h0, film):
@@ -324,9 +336,7 @@ def plot_profiles(fname, curves, title, xlabel="x (r) [m]"):
 # ----------------------------------------------------------------------------------------------
 def criteria(key, fig):
     cells, h0 = G(key), CASES[key][1]
-    # the ring's Lode extremes appear in single surface cells at single times: sample it finely
-    extra = ["output.every=0.025"] if key == "ring" else []
-    runs = {c: crit_run(key, cells, c, extra) for c in CRITERIA}
+    runs = {c: crit_run(key, cells, c) for c in CRITERIA}
     sec = Section(f"{key}: Drucker-Prager, Mohr-Coulomb, Matsuoka-Nakai ({fig})",
                   ["criterion"] + RUN_COLS + ["runout m", "height m"] + (["inner front m"] if key == "ring" else [])
                   + ["profile runout m", "max dz/h0 vs DP", "L1(h) vs DP", "max MC/DP", "max MN/DP"]
@@ -360,7 +370,7 @@ def criteria(key, fig):
         if key == "a05":
             sec.claims += a05_shape_checks(h0)
         if key == "ring":
-            sec.claims.append(ring_fine_check(h0, extra))
+            sec.claims.append(ring_fine_check(h0))
     for ratio, target in (("mc_dp", 1.40), ("mn_dp", 1.25)):
         v = float(np.nanmax([r.s["analysis"][f"stress_ratio_{ratio}"]["max"] or np.nan for r in runs.values()]))
         sec.claims.append(Claim(f"max stress ratio {ratio.upper().replace('_', '/')}", f3(v), f"~{target} (±5 %)",
@@ -421,11 +431,11 @@ def a05_shape_checks(h0):
                   f"{pct(dt_pairs[0][1])} / {pct(dt_pairs[1][1])})", "report (does it depend on dt?)", None)]
 
 
-def ring_fine_check(h0, extra):
+def ring_fine_check(h0):
     """The ring's MN vs DP shape difference on a finer grid (dx 1.56 mm in the full mode): do
     the film columns that set the strict number shrink with dx?"""
     fine = G("fine_ring")
-    strict, thick = strict_and_thick(crit_run("ring", fine, "DP", extra), crit_run("ring", fine, "MN", extra), h0)
+    strict, thick = strict_and_thick(crit_run("ring", fine, "DP"), crit_run("ring", fine, "MN"), h0)
     return Claim(f"shape MN vs DP (max dz/h0) on a finer grid, {fine[0]}x{fine[1]}",
                  f"{pct(strict)} (>= 1.5 cells thick: {pct(thick)})", "report (does the difference shrink with dx?)", None)
 
@@ -454,13 +464,9 @@ def shape_measures():
     worst = {}
     for key in ("a05", "ring", "a2"):
         cells, h0 = G(key), CASES[key][1]
-        extra = ["output.every=0.025"] if key == "ring" else []
-        ref = profile(crit_run(key, cells, "DP", extra))
+        ref = profile(crit_run(key, cells, "DP"))
         for c in ("MC", "MN"):
-            p = profile(crit_run(key, cells, c, extra))
-            dz, l1 = shape_diff(p, ref, h0)
-            (za, ha), (zb, hb) = _on_ref_columns(p, ref)
-            vol = float(np.sum(ref["x"] * np.abs(ha - hb)) / np.sum(ref["x"] * hb))
+            dz, l1, vol = shape_diff(profile(crit_run(key, cells, c)), ref, h0, volume=True)
             worst[key] = [max(a, b) for a, b in zip(worst.get(key, [0, 0, 0]), (dz, l1, vol))]
             sec.rows.append([key, c, pct(dz), pct(l1), pct(vol), thesis[key]])
     for i, name in enumerate(("max dz/h0", "L1(h)", "volume")):

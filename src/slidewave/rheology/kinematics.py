@@ -123,7 +123,7 @@ def _lode_sin_cos3(D):
     Dh, pos = _unit_deviator(D)
     a00, a11, a22 = Dh[..., 0, 0], Dh[..., 1, 1], Dh[..., 2, 2]
     a01, a02, a12 = Dh[..., 0, 1], Dh[..., 0, 2], Dh[..., 1, 2]
-    # D^2 of the symmetric unit deviator, written out (a batched 3x3 matmul is slow on CPU)
+    # D^2 of the symmetric unit deviator, written out from its 6 components
     b00 = a00 * a00 + a01 * a01 + a02 * a02
     b11 = a01 * a01 + a11 * a11 + a12 * a12
     b22 = a02 * a02 + a12 * a12 + a22 * a22
