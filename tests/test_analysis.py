@@ -212,6 +212,34 @@ def test_runout_and_height():
     assert r == X[5]
 
 
+def test_shape_difference_measures():
+    """Two cones of height 0.1 m and radius 0.2 / 0.22 m (h = 0.1 (1 - r / R)) on 1 mm columns:
+    the largest local difference, L1(h) and the volume between them, each against its closed form
+    (volumes pi h R^2 / 3, r-weighted for the axisymmetric measure), plus a detached drop that
+    the main-body filter leaves out and the film-free variant."""
+    from slidewave.analysis.profile import film_free_difference, shape_difference
+
+    x = (np.arange(400) + 0.5) * 1e-3
+    cone = lambda R: np.clip(0.1 * (1 - x / R), 0.0, None)  # noqa: E731
+    prof = lambda h: {"x": x, "h": h, "z_surface": np.where(h > 0, h, np.nan)}  # noqa: E731
+    a, b = cone(0.22), cone(0.2)
+    b_drop = b.copy()
+    b_drop[350:353] = 0.01  # a drop far beyond the pile: not part of the main body
+    dz, l1, vol = shape_difference(prof(a), prof(b_drop), 0.1, axisymmetric=True)
+    # largest |dz| where ref's pile has ended (its surface counts as 0) and a's is highest: the
+    # centre 0.1995 m just past ref's last column with h > 1 % of its max: 0.1 (1 - 0.1995 / 0.22)
+    assert dz == pytest.approx(1 - 0.1995 / 0.22, rel=1e-12)
+    # L1: (areas 0.1 R / 2) difference over the smaller area, to the midpoint rule's O(dx^2)
+    assert l1 == pytest.approx((0.22 - 0.2) / 0.2, rel=1e-3)
+    # volume: (R2^2 - R1^2) / R1^2 for cones of equal height, also to O(dx^2)
+    assert vol == pytest.approx((0.22 ** 2 - 0.2 ** 2) / 0.2 ** 2, rel=1e-3)
+    assert shape_difference(prof(a), prof(b), 0.1)[2] == shape_difference(prof(a), prof(b), 0.1)[1]  # planar: V = L1
+    # film-free: only columns where both are >= 2 cm thick (x <= 0.16 m, the last centre 0.1595 m),
+    # where |dz| = x (0.1 / 0.2 - 0.1 / 0.22) grows with x
+    assert film_free_difference(prof(a), prof(b), 0.1, film=0.02) == pytest.approx(
+        0.1595 * (1 / 0.2 - 1 / 0.22), rel=1e-9)
+
+
 def test_profile_csv_round_trip(tmp_path):
     p = pile_profile(X, DZ, box())
     path = write_profile_csv(tmp_path / "out" / "profile.csv", p)

@@ -139,19 +139,58 @@ def _slide_lode_range(out, t_min=0.0):
     return lo, hi
 
 
-def test_cylinder_collapse_a05_coarse(tmp_path):
+CRITERIA = {"DP": "drucker_prager", "MC": "mohr_coulomb", "MN": "matsuoka_nakai"}
+CYLINDERS = {"a05": ("lube_cylinder_a05", [60, 24]), "a2": ("lube_cylinder_a2", [48, 36])}  # dx 8.3 mm
+
+
+@pytest.fixture(scope="module")
+def cylinder_runs(tmp_path_factory):
+    """C2 at dx = 8.3 mm, a = 1/2 and 2, with each yield criterion (phi = 36.5 deg): out dir and
+    summary per (case, criterion); test_cylinder_collapse_a05_coarse checks the a = 1/2 DP run."""
+    runs = {}
+    for key, (example, cells) in CYLINDERS.items():
+        for c, model in CRITERIA.items():
+            out = tmp_path_factory.mktemp(f"{key}_{c}")
+            ov = [f"domain.cells=[{cells[0]},{cells[1]}]"]
+            if c != "DP":
+                ov.append(f'materials.sand.viscosity={{model="{model}", phi=36.5, nu_min=1e-5, nu_max=1.0}}')
+            runs[key, c] = out, run_case(load_case(examples_dir() / f"{example}.toml", ov), out, progress=False)
+    return runs
+
+
+def test_yield_criteria_shapes_coarse(cylinder_runs):
+    """The coarse version of the C2 shape claims (Figs. I.6, I.9; validation/collapses.py runs
+    them at 1.67-2.5 mm): the tall column's final piles differ between the criteria by several
+    per cent (thesis: about 5 %; measured 7.5 / 7.7 % by the volume between the surfaces here,
+    asserted within 2.5-10 %), Mohr-Coulomb and Matsuoka-Nakai overlap while Drucker-Prager
+    differs (MC-MN 0.3 %), and the low column's difference is a fraction of the tall one's
+    (1.6 / 1.9 % here; the thesis' < 1 % is a validation claim, not met at 1.67 mm either)."""
+    from slidewave.analysis.profile import read_profile_csv, shape_difference
+
+    prof = {k: read_profile_csv(out / "analysis" / "pile_profile.csv") for k, (out, s) in cylinder_runs.items()}
+    for (out, s) in cylinder_runs.values():
+        assert s["status"] == "completed"
+    vol = {(key, c): shape_difference(prof[key, c], prof[key, "DP"], h0, axisymmetric=True)[2]
+           for key, h0 in (("a05", 0.1), ("a2", 0.2)) for c in ("MC", "MN")}
+    mc_mn = shape_difference(prof["a2", "MC"], prof["a2", "MN"], 0.2, axisymmetric=True)[2]
+    print("C2 coarse, volume between the surfaces vs DP:", vol, "a2 MC vs MN:", mc_mn)
+    assert all(0.025 < vol["a2", c] < 0.10 for c in ("MC", "MN"))
+    assert mc_mn < 0.25 * min(vol["a2", "MC"], vol["a2", "MN"])
+    assert max(vol["a05", "MC"], vol["a05", "MN"]) < 0.5 * min(vol["a2", "MC"], vol["a2", "MN"])
+
+
+def test_cylinder_collapse_a05_coarse(cylinder_runs):
     """C2 (a = 1/2, Drucker-Prager) at dx = 8.3 mm with the granular analysis on: volume to
     1e-10; a cylinder shows only negative Lode angles (sec. I.4.2) reaching triaxial compression;
     the stress ratios reach the element-test values of Table I.1 in the compressive zones
     (MC/DP 1.44, MN/DP 1.28; asserted > 1.35 and > 1.2, and never above them); most energy is
     dissipated within [-5, 5] deg (Fig. I.17); runout r_inf / r0 = 1 + 1.24 a of Lube et al.
     (2004) within 10 %."""
-    case = load_case(examples_dir() / "lube_cylinder_a05.toml", ["domain.cells=[60,24]"])
-    s = run_case(case, tmp_path, progress=False)
+    out, s = cylinder_runs["a05", "DP"]
     assert s["status"] == "completed"
     v = s["volumes"]["sand"]
     assert abs(v["final"] - v["initial"]) / v["initial"] < 1e-10
-    lo, hi = _slide_lode_range(tmp_path)
+    lo, hi = _slide_lode_range(out)
     print(f"C2 a=1/2 coarse: Lode {lo:.1f}..{hi:.1f} deg, runout {s['probes']['runout']:.4f} m, "
           f"height {s['probes']['height']:.4f} m, ratios {s['analysis']['stress_ratio_mc_dp']}, "
           f"{s['analysis']['stress_ratio_mn_dp']}")
@@ -165,7 +204,7 @@ def test_cylinder_collapse_a05_coarse(tmp_path):
     assert e[central].sum() / e.sum() > 0.7
     r_lube = 0.2 * (1.0 + 1.24 * 0.5)
     assert abs(s["probes"]["runout"] - r_lube) / r_lube < 0.10
-    assert (tmp_path / "analysis" / "pile_profile.csv").exists()
+    assert (out / "analysis" / "pile_profile.csv").exists()
 
 
 @pytest.fixture(scope="module")

@@ -35,7 +35,8 @@ from pathlib import Path
 import numpy as np
 
 from slidewave import examples_dir
-from slidewave.analysis.profile import pile_profile, read_profile_csv, runout_and_height
+from slidewave.analysis.profile import (film_free_difference, pile_profile, read_profile_csv, runout_and_height,
+                                        shape_difference)
 from slidewave.io.case import Physics, load_case
 from slidewave.io.vtk import read_pvd, read_vtr
 from slidewave.runner import run_case
@@ -179,49 +180,6 @@ def profile(r: Run, t=None):
     return pile_profile(0.5 * (xn[1:] + xn[:-1]), zn, f["alpha.sand"])
 
 
-def main_body(p):
-    """(z_s, h) with no surface as 0 and everything outside the main pile (the longest run of
-    columns with h > 1 % of max h, one column added each side) zeroed: detached drops are left out."""
-    z, h = np.nan_to_num(p["z_surface"]), np.asarray(p["h"], dtype=float)
-    on = np.concatenate([[0], (h > 0.01 * h.max()).astype(int), [0]])
-    edges = np.flatnonzero(np.diff(on))
-    if edges.size == 0:
-        return np.zeros_like(z), np.zeros_like(h)
-    j = int(np.argmax(edges[1::2] - edges[::2]))
-    keep = np.zeros(h.size, bool)
-    keep[max(edges[2 * j] - 1, 0):edges[2 * j + 1] + 1] = True
-    return np.where(keep, z, 0.0), np.where(keep, h, 0.0)
-
-
-def _on_ref_columns(p, ref):
-    """(z_s, h) of p's and of ref's main piles on the columns of ref (p interpolated there if its
-    grid differs)."""
-    (za, ha), (zb, hb) = main_body(p), main_body(ref)
-    if p["x"].shape != ref["x"].shape or not np.allclose(p["x"], ref["x"]):
-        za, ha = np.interp(ref["x"], p["x"], za), np.interp(ref["x"], p["x"], ha)
-    return (za, ha), (zb, hb)
-
-
-def shape_diff(p, ref, h0, volume=False):
-    """(max |z_s - z_s,ref| / h0, sum |h - h_ref| / sum h_ref) of the main piles on the columns
-    of ref; with ``volume`` also sum x |h - h_ref| / sum x h_ref (x = r: the volume between the
-    surfaces over ref's pile volume in axisymmetric mode)."""
-    (za, ha), (zb, hb) = _on_ref_columns(p, ref)
-    out = (float(np.max(np.abs(za - zb)) / h0), float(np.abs(ha - hb).sum() / hb.sum()))
-    if volume:
-        out += (float(np.sum(ref["x"] * np.abs(ha - hb)) / np.sum(ref["x"] * hb)),)
-    return out
-
-
-def film_free_diff(p, ref, h0, film):
-    """max |z_s - z_s,ref| / h0 over the columns where both main piles are at least ``film`` [m]
-    thick: the max dz/h0 above without the front's sub-cell film column, which at coarse grids
-    decides that number alone (one pile has a film one cell high there, the other none)."""
-    (za, _), (zb, _) = _on_ref_columns(p, ref)
-    keep = (za >= film) & (zb >= film)
-    return float(np.max(np.abs(za - zb)[keep]) / h0) if keep.any() else np.nan
-
-
 def film(r: Run):
     """1.5 cell heights (m): thinner surface columns are a film at the grid scale."""
     return 1.5 * r.case.grid().dx[1]
@@ -345,14 +303,14 @@ def criteria(key, fig):
     diffs, lodes = {}, {}
     for c, r in runs.items():
         pr, a = r.probe, r.s["analysis"]
-        diffs[c] = shape_diff(prof[c], prof["DP"], h0)
+        diffs[c] = shape_difference(prof[c], prof["DP"], h0)
         lodes[c] = [lode_range(r, t) for t in (0.1, 0.2, None)]
         sec.rows.append([c] + r.cols() + [f3(pr["runout"]), f3(pr["height"])]
                         + ([f3(pr["inner_front"])] if key == "ring" else [])
                         + [f3(runout_and_height(prof[c])[0]), pct(diffs[c][0]), pct(diffs[c][1]),
                            f3(a["stress_ratio_mc_dp"]["max"]), f3(a["stress_ratio_mn_dp"]["max"])]
                         + [f"{lo:.1f} / {hi:.1f} ({n} at {tt:g} s)" for tt, lo, hi, n in lodes[c]])
-    d_mc_mn = shape_diff(prof["MC"], prof["MN"], h0)
+    d_mc_mn = shape_difference(prof["MC"], prof["MN"], h0)
     sec.notes.append(f"Profiles z_s(r) at the end (t = {runs['DP'].s['sim_time_s']:g} s) from analysis/pile_profile.csv; "
                      f"dz = z_s - z_s,DP over h0 = {h0} m, L1(h) = sum|h - h_DP| / sum h_DP over the columns. "
                      f"MC vs MN: max dz/h0 {pct(d_mc_mn[0])}, L1(h) {pct(d_mc_mn[1])}. Lode angles over slide cells "
@@ -364,7 +322,7 @@ def criteria(key, fig):
                                 "MC, MN overlap, DP visibly different", d_mc_mn[0] < min(diffs["MC"][0], diffs["MN"][0])))
     else:
         sec.claims.append(Claim("shapes MC, MN vs DP (max dz/h0)", f"MC {pct(diffs['MC'][0])}, MN {pct(diffs['MN'][0])}", "< 1 %", worst < 0.01))
-        ff = {c: film_free_diff(prof[c], prof["DP"], h0, film(runs["DP"])) for c in ("MC", "MN")}
+        ff = {c: film_free_difference(prof[c], prof["DP"], h0, film(runs["DP"])) for c in ("MC", "MN")}
         sec.claims.append(Claim("shapes MC, MN vs DP (max dz/h0) where both piles are >= 1.5 cells thick",
                                 f"MC {pct(ff['MC'])}, MN {pct(ff['MN'])}", "report (the claim above is the must-show)", None))
         if key == "a05":
@@ -411,7 +369,7 @@ def strict_and_thick(ref: Run, r: Run, h0):
     """(max dz/h0, the same where both piles are >= 1.5 cells thick) of r against the reference
     run ref, each profile read once."""
     p, q = profile(r), profile(ref)
-    return shape_diff(p, q, h0)[0], film_free_diff(p, q, h0, film(ref))
+    return shape_difference(p, q, h0)[0], film_free_difference(p, q, h0, film(ref))
 
 
 def a05_shape_checks(h0):
@@ -419,7 +377,7 @@ def a05_shape_checks(h0):
     difference on the finest grid of the grid study, and MN vs DP at CFL 0.5 and 0.05."""
     fine = G("grid_a05")[-1]
     fr = {c: crit_run("a05", fine, c) for c in CRITERIA}
-    fd = {c: shape_diff(profile(fr[c]), profile(fr["DP"]), h0)[0] for c in ("MC", "MN")}
+    fd = {c: shape_difference(profile(fr[c]), profile(fr["DP"]), h0)[0] for c in ("MC", "MN")}
     co = G("coarse_a05")
     dt_pairs = []
     for extra, et in (((), ""), (("time.cfl=0.05",), "_cfl0.05")):
@@ -466,7 +424,7 @@ def shape_measures():
         cells, h0 = G(key), CASES[key][1]
         ref = profile(crit_run(key, cells, "DP"))
         for c in ("MC", "MN"):
-            dz, l1, vol = shape_diff(profile(crit_run(key, cells, c)), ref, h0, volume=True)
+            dz, l1, vol = shape_difference(profile(crit_run(key, cells, c)), ref, h0, axisymmetric=True)  # a05, ring, a2: all (r, z)
             worst[key] = [max(a, b) for a, b in zip(worst.get(key, [0, 0, 0]), (dz, l1, vol))]
             sec.rows.append([key, c, pct(dz), pct(l1), pct(vol), thesis[key]])
     for i, name in enumerate(("max dz/h0", "L1(h)", "volume")):
@@ -539,7 +497,7 @@ def grid(name, runs, label, h0):
     sec = Section(f"Grid sensitivity: {label}", ["run"] + RUN_COLS + ["runout m", "height m", "max dz/h0 vs finest"])
     prof = [profile(r) for r in runs]
     for r, p in zip(runs, prof):
-        sec.rows.append([r.name] + r.cols() + [f3(r.probe["runout"]), f3(r.probe["height"]), pct(shape_diff(p, prof[-1], h0)[0])])
+        sec.rows.append([r.name] + r.cols() + [f3(r.probe["runout"]), f3(r.probe["height"]), pct(shape_difference(p, prof[-1], h0)[0])])
     ch = rel(runs[-2].probe["runout"], runs[-1].probe["runout"])
     sec.claims.append(Claim("runout change between the two finest grids", pct(ch), "< 1 %", ch < 0.01))
     plot_profiles(name, [(r.name, p, {}) for r, p in zip(runs, prof)], f"{label}: final profiles")
@@ -558,13 +516,13 @@ def pair_rows(sec, a, b, h0):
     """Rows for two runs A (reference) and B of the same case; returns (runout change, shape diff,
     max dz/h0 where both piles are >= 1.5 cells thick)."""
     pa, pb = profile(a), profile(b)
-    d = shape_diff(pb, pa, h0)
+    d = shape_difference(pb, pa, h0)
     for r in (a, b):
         sec.rows.append([r.name] + r.cols() + [f3(r.probe["runout"]), f3(r.probe["height"]), f"{r.s['dt']['mean']:.3g}",
                          f3(r.s["cfl"]["max"]), f3(r.s["viscous_cfl"]["max"])])
     sec.rows.append(["second / first", "", "", f"×{b.s['steps'] / a.s['steps']:.2f}", f"×{b.s['wall_time_s'] / a.s['wall_time_s']:.2f}",
                      f"change {pct(rel(b.probe['runout'], a.probe['runout']))}", f"dz/h0 {pct(d[0])}, L1(h) {pct(d[1])}", "", "", ""])
-    return rel(b.probe["runout"], a.probe["runout"]), d, film_free_diff(pb, pa, h0, film(a))
+    return rel(b.probe["runout"], a.probe["runout"]), d, film_free_difference(pb, pa, h0, film(a))
 
 
 PAIR_COLS = RUN_COLS + ["runout m", "height m", "mean dt s", "max CFL", "max viscous CFL"]

@@ -12,7 +12,8 @@ import numpy as np
 
 from ..io.atomic import atomic_write_text
 
-__all__ = ["pile_profile", "write_profile_csv", "read_profile_csv", "runout_and_height"]
+__all__ = ["pile_profile", "write_profile_csv", "read_profile_csv", "runout_and_height", "main_body",
+           "on_ref_columns", "shape_difference", "film_free_difference"]
 
 CSV_COLUMNS = ("x", "h", "z_surface")
 
@@ -112,3 +113,52 @@ def runout_and_height(profile, h_min_rel=0.01):
     if height <= 0.0:
         return float("nan"), 0.0
     return float(x[h > h_min_rel * height].max()), height
+
+
+def main_body(p):
+    """(z_s, h) of a profile with no surface as 0 and everything outside the main pile (the
+    longest run of columns with h > 1 % of max h, one column added each side) zeroed: detached
+    drops are left out."""
+    z, h = np.nan_to_num(p["z_surface"]), np.asarray(p["h"], dtype=float)
+    on = np.concatenate([[0], (h > 0.01 * h.max()).astype(int), [0]])
+    edges = np.flatnonzero(np.diff(on))
+    if edges.size == 0:
+        return np.zeros_like(z), np.zeros_like(h)
+    j = int(np.argmax(edges[1::2] - edges[::2]))
+    keep = np.zeros(h.size, bool)
+    keep[max(edges[2 * j] - 1, 0):edges[2 * j + 1] + 1] = True
+    return np.where(keep, z, 0.0), np.where(keep, h, 0.0)
+
+
+def on_ref_columns(p, ref):
+    """(z_s, h) of p's and of ref's main piles on the columns of ref (p interpolated there if its
+    grid differs)."""
+    (za, ha), (zb, hb) = main_body(p), main_body(ref)
+    if p["x"].shape != ref["x"].shape or not np.allclose(p["x"], ref["x"]):
+        za, ha = np.interp(ref["x"], p["x"], za), np.interp(ref["x"], p["x"], ha)
+    return (za, ha), (zb, hb)
+
+
+def shape_difference(p, ref, h0, axisymmetric=False):
+    """Three measures of how the main pile of profile p differs from ref's, on ref's columns:
+
+    (max |z_s - z_s,ref| / h0, L1(h) = sum |h - h_ref| / sum h_ref, V = sum w |h - h_ref| /
+    sum w h_ref) with w = x (the radius r) in axisymmetric mode, so that V is the volume between
+    the two surfaces over ref's pile volume; in planar mode w = 1 and V = L1(h). h0 [m] is the
+    initial height the largest local difference is scaled by.
+    """
+    (za, ha), (zb, hb) = on_ref_columns(p, ref)
+    w = np.asarray(ref["x"], dtype=float) if axisymmetric else np.ones_like(hb)
+    dh = np.abs(ha - hb)
+    return (float(np.max(np.abs(za - zb)) / h0), float(dh.sum() / hb.sum()),
+            float(np.sum(w * dh) / np.sum(w * hb)))
+
+
+def film_free_difference(p, ref, h0, film):
+    """max |z_s - z_s,ref| / h0 over the columns where both main piles are at least ``film`` [m]
+    thick: the largest local difference without the front's sub-cell film column, which at
+    coarse grids decides that number alone (one pile has a film one cell high there, the other
+    none). NaN if no column is that thick in both."""
+    (za, _), (zb, _) = on_ref_columns(p, ref)
+    keep = (za >= film) & (zb >= film)
+    return float(np.max(np.abs(za - zb)[keep]) / h0) if keep.any() else float("nan")
