@@ -95,6 +95,23 @@ def test_run_passes_the_case_to_the_runner_and_maps_failures(monkeypatch, tmp_pa
     assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
 
 
+@pytest.mark.parametrize("args, start", [
+    (["--cells", "64x32"], "error: --cells needs --case"),
+    (["--case", "CASE", "--cells", "64"], "error: --cells: expected positive counts"),
+    (["--case", "CASE", "--cells", "64x0"], "error: --cells: expected positive counts"),
+    (["--case", "CASE", "--cells", "64x30"], "error: domain.cells: must be divisible by 4"),
+    (["--case", "MISSING"], "error: "),
+    (["--case", "CASE", "--warm-time", "-1"], "error: --warm-time: must be >= 0"),
+])
+def test_bench_bad_options_exit_2(args, start, tmp_path):
+    args = [str(CASES / "dam_break.toml") if a == "CASE" else str(tmp_path / "no.toml") if a == "MISSING" else a
+            for a in args]
+    r = runner.invoke(app, ["bench", *args])
+    assert r.exit_code == 2, r.stdout + r.stderr
+    assert r.stderr.startswith(start) and r.stderr.count("\n") == 1
+    assert "Traceback" not in r.stderr + r.stdout
+
+
 def test_steal_fraction_from_proc_stat(tmp_path):
     """The steal share between two /proc/stat readings: 25 of 100 ticks stolen here."""
     from slidewave.bench import cpu_times, steal_fraction
@@ -125,3 +142,6 @@ def test_bench_case_reports_the_contract_keys():
     assert 0 < r["step_best_s"] <= r["step_s"]
     assert abs(r["cell_steps_per_s"] * r["step_s"] - r["ncells"]) < 1e-6 * r["ncells"]
     assert r["pressure_iterations"] > 0 and r["viscous_iterations"] > 0
+    # any case at its own cell counts (no dam-break domain override): the test tank at 128x64
+    own = bench_case(None, CASES / "dam_break.toml", warm_time=0.01, repeats=1, batch=1, overrides=())
+    assert own["cells"] == [128, 64] and own["ncells"] == 128 * 64

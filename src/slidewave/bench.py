@@ -65,12 +65,19 @@ def _median_time(fn, args, repeats: int, batch: int) -> float:
     return float(np.median(_batch_times(fn, args, repeats, batch)))
 
 
+DAM_BREAK = ("domain.hi=[0.4,0.2]",)  # the standard bench: the example's tank, 0.2 m high (square cells)
+
+
 def bench_case(cells, case_path: Path, warm_time: float = 0.1, repeats: int = 9, batch: int = 5,
-               overrides: tuple[str, ...] = ()) -> dict:
+               overrides: tuple[str, ...] = DAM_BREAK) -> dict:
+    """Time one case (its own cell counts where ``cells`` is None) from the state at
+    ``warm_time`` [s]; ``overrides`` are ``--set`` strings (the dam break's domain by default)."""
     from .io.case import load_case
     from .runner import build
 
-    case = load_case(case_path, [f"domain.cells=[{cells[0]},{cells[1]}]", "domain.hi=[0.4,0.2]", *overrides])
+    sets = ([f"domain.cells=[{','.join(str(int(n)) for n in cells)}]"] if cells is not None else []) + list(overrides)
+    case = load_case(case_path, sets)
+    cells = list(case.domain.cells)
     model, geom, s, _ = build(case)
     step = jax.jit(model.step)
     t0 = time.perf_counter()
@@ -110,27 +117,36 @@ def bench_case(cells, case_path: Path, warm_time: float = 0.1, repeats: int = 9,
     }
 
 
-def main(quick: bool = False, json_out: Path | None = None) -> list[dict]:
+def main(quick: bool = False, json_out: Path | None = None, case: Path | None = None,
+         cells: tuple[int, ...] | None = None, warm_time: float = 0.1) -> list[dict]:
+    """The dam break at three resolutions (two with ``quick``), or one ``case`` file at its own
+    or the given ``cells``, each timed from its state at ``warm_time`` s."""
     from rich.console import Console
     from rich.table import Table
 
     from . import examples_dir
 
-    case_path = examples_dir() / "dam_break.toml"
     console = Console()
-    console.print(f"slidewave bench: dam break (0.4 x 0.2 m), JAX {jax.__version__} on "
-                  f"{jax.devices()[0].platform} ({platform.processor() or platform.machine()})")
+    where = f"JAX {jax.__version__} on {jax.devices()[0].platform} ({platform.processor() or platform.machine()})"
+    if case is None:
+        console.print(f"slidewave bench: dam break (0.4 x 0.2 m), {where}")
+        jobs = [(c, examples_dir() / "dam_break.toml", DAM_BREAK) for c in (QUICK if quick else RESOLUTIONS)]
+        title = "dam break"
+    else:
+        console.print(f"slidewave bench: {case}, from t = {warm_time:g} s, {where}")
+        jobs = [(cells, Path(case), ())]
+        title = Path(case).stem
     rows = []
-    for cells in (QUICK if quick else RESOLUTIONS):
-        r = bench_case(cells, case_path)
+    for c, path, ov in jobs:
+        r = bench_case(c, path, warm_time=warm_time, overrides=ov)
         rows.append(r)
-        console.print(f"  {cells[0]}x{cells[1]}: {r['cell_steps_per_s']:.3g} cell-steps/s")
-    t = Table(title="dam break, median per step (best batch beside it)")
+        console.print(f"  {'x'.join(map(str, r['cells']))}: {r['cell_steps_per_s']:.3g} cell-steps/s")
+    t = Table(title=f"{title}, median per step (best batch beside it)")
     for col in ("cells", "cell-steps/s", "step ms", "best step ms", "advect ms", "viscous ms", "pressure ms",
                 "CG it p/v", "compile s", "steal %"):
         t.add_column(col)
     for r in rows:
-        t.add_row(f"{r['cells'][0]}x{r['cells'][1]}", f"{r['cell_steps_per_s']:.3g}", f"{1e3 * r['step_s']:.2f}", f"{1e3 * r['step_best_s']:.2f}",
+        t.add_row("x".join(map(str, r["cells"])), f"{r['cell_steps_per_s']:.3g}", f"{1e3 * r['step_s']:.2f}", f"{1e3 * r['step_best_s']:.2f}",
                   f"{1e3 * r['advect_s']:.2f}", f"{1e3 * r['viscous_s']:.2f}", f"{1e3 * r['pressure_s']:.2f}",
                   f"{r['pressure_iterations']}/{r['viscous_iterations']}", f"{r['compile_s']:.1f}",
                   "-" if r["host_steal_fraction"] is None else f"{100 * r['host_steal_fraction']:.0f}")

@@ -203,12 +203,30 @@ def plot(run_dir: Annotated[Path, typer.Argument(help="A run's output folder.", 
 @app.command()
 def bench(quick: Annotated[bool, typer.Option("--quick", help="Small grids only (a minute or so).")] = False,
           json_out: Annotated[Optional[Path], typer.Option("--json", help="Also write the figures as JSON here.")] = None,
+          case: Annotated[Optional[Path], typer.Option("--case", help="Time this case file instead of the dam break.")] = None,
+          cells: Annotated[Optional[str], typer.Option("--cells", help="With --case: cell counts, e.g. 288x112 "
+                                                                         "(default: the case's own).")] = None,
+          warm_time: Annotated[float, typer.Option("--warm-time", help="Time the steps from the state at this "
+                                                                         "simulated time (s).")] = 0.1,
           ) -> None:
-    """Time the solver stages and whole steps on standard grids (dam break at three resolutions)."""
+    """Time the solver stages and whole steps: the dam break at three resolutions, or one case."""
     bench_mod = _optional("slidewave.bench")
     if bench_mod is None:
         raise _fail("slidewave.bench is not available in this installation", 1)
-    bench_mod.main(quick=quick, json_out=json_out)
+    if cells is not None and case is None:
+        raise _fail("--cells needs --case (the standard bench has its own three grids)", 2)
+    counts = None
+    if cells is not None:
+        parts = cells.lower().split("x")
+        if not (2 <= len(parts) <= 3 and all(p.isdigit() and int(p) > 0 for p in parts)):
+            raise _fail(f"--cells: expected positive counts like 288x112 or 64x8x24, got {cells!r}", 2)
+        counts = tuple(int(p) for p in parts)
+    if warm_time < 0:
+        raise _fail(f"--warm-time: must be >= 0, got {warm_time}", 2)
+    if case is not None:
+        _load(case, [f"domain.cells=[{','.join(map(str, counts))}]"] if counts else [])  # bad file: one line, exit 2
+    with _case_errors():
+        bench_mod.main(quick=quick, json_out=json_out, case=case, cells=counts, warm_time=warm_time)
 
 
 if __name__ == "__main__":  # pragma: no cover
