@@ -97,6 +97,7 @@ def test_run_passes_the_case_to_the_runner_and_maps_failures(monkeypatch, tmp_pa
 
 @pytest.mark.parametrize("args, start", [
     (["--cells", "64x32"], "error: --cells needs --case"),
+    (["--case", "CASE", "--quick"], "error: --quick picks"),
     (["--case", "CASE", "--cells", "64"], "error: --cells: expected positive counts"),
     (["--case", "CASE", "--cells", "64x0"], "error: --cells: expected positive counts"),
     (["--case", "CASE", "--cells", "64x30"], "error: domain.cells: must be divisible by 4"),

@@ -215,6 +215,8 @@ def bench(quick: Annotated[bool, typer.Option("--quick", help="Small grids only 
         raise _fail("slidewave.bench is not available in this installation", 1)
     if cells is not None and case is None:
         raise _fail("--cells needs --case (the standard bench has its own three grids)", 2)
+    if quick and case is not None:
+        raise _fail("--quick picks the standard bench's small grids; with --case use --cells", 2)
     counts = None
     if cells is not None:
         parts = cells.lower().split("x")
