@@ -5,7 +5,7 @@ and the run time of the subaerial collapse C4 (Figs. II.16-II.21, sec. II.3.1).
     .venv/bin/python validation/collapses.py [--quick] [--only NAME[,NAME]] [--out DIR] [--force]
 
 NAME: criteria_a05 criteria_a2 criteria_ring shape_measures dissipation shear_bands grid_c4 grid_a05 timestep
-thesis_mode nu_max smooth_base c4_timing (shape_measures / dissipation / shear_bands reuse the criteria runs).
+thesis_mode nu_max smooth_base c4_timing runout_scaling (shape_measures / dissipation / shear_bands reuse the criteria runs).
 Writes validation/collapses.md (every measured number and one PASS / FAIL / INFO line per claim)
 and validation/collapses_*.png. Runs go to DIR/<name> (default validation/runs/collapses); a run
 whose summary.json says "completed" for the same case.toml is reused unless --force.
@@ -55,7 +55,13 @@ GRIDS = {  # name: (full, quick); cells must be multiples of 4 (so 80x32, not 90
     "grid_a05": ([[200, 80], [300, 120], [400, 160]], [[60, 24], [80, 32], [120, 48]]),
     "coarse_c4": ([96, 40], [48, 20]), "coarse_a05": ([120, 48], [60, 24]),
     "thesis_c4": ([48, 20], [48, 20]), "thesis_a05": ([60, 24], [60, 24]),
-    "timing_c4": ([288, 112], [96, 40]), "fine_ring": ([384, 128], [192, 64])}
+    "timing_c4": ([288, 112], [96, 40]), "fine_ring": ([384, 128], [192, 64]),
+    "scaling_c4": ([320, 96], [160, 48])}  # on 0.8 x 0.24 m: dx 2.5 mm (quick 5 mm)
+# Balmforth & Kerswell (2005) fits over their materials (abstract): (l_inf - L)/L ~ a^n and
+# H/h_inf ~ a^m, wide channels n = 0.9 +- 0.1, m = 0.6; narrow slots n = 0.65 +- 0.05, m = 0.5
+BK_RUNOUT = {"wide channels": (0.9, 0.1), "narrow slots": (0.65, 0.05)}
+BK_HEIGHT = {"wide channels": 0.6, "narrow slots": 0.5}
+SCALING_H = (0.05, 0.1, 0.2)  # column heights [m] at L = 0.2 m: a = 1/4, 1/2, 1
 QUICK_C4_THESIS_END = 0.5
 THESIS_C4_HOURS, THESIS_C4_CORES, OUR_CORES = 6.9, 8, 2
 MIN_RATE = 0.1  # 1/s: cells slower than this are not "within the slide that moves"
@@ -629,8 +635,39 @@ def c4_timing():
 
 
 
+def runout_scaling():
+    """C4's column at three aspect ratios (L = 0.2 m, H = 0.05 / 0.1 / 0.2 m, 1 s): the exponents of
+    (l_inf - L)/L and H/h_inf in a, against the power laws Balmforth & Kerswell (2005) fitted to
+    their experiments. Their constants are material dependent and not public here; the exponents
+    are the part of Fig. II.8's experiment this project can compare with."""
+    cells = G("scaling_c4")
+    sec = Section("Runout scaling over the aspect ratio, C4 material (Balmforth & Kerswell 2005)",
+                  ["run"] + RUN_COLS + ["a = H/L", "runout m", "(l - L)/L", "height m", "H/h"],
+                  notes=[f"Domain 0.8 x 0.24 m, {cells[0]}x{cells[1]} cells, the C4 case otherwise (mu(I), mu_wall = 0.317 on the "
+                         "base), run to 1 s. Exponents by least squares over the three aspect ratios."])
+    L, pts = 0.2, []
+    for H in SCALING_H:
+        r = c4_run(cells, f"H{H:g}", ["domain.hi=[0.8,0.24]", f"initial.regions.0.hi=[0.2,{H}]", "time.end=1.0"])
+        a, lr, hr = H / L, (r.probe["runout"] - L) / L, H / r.probe["height"]
+        pts.append((a, lr, hr))
+        sec.rows.append([r.name] + r.cols() + [f"{a:g}", f3(r.probe["runout"]), f3(lr), f3(r.probe["height"]), f3(hr)])
+    la, lr, lh = (np.log(np.array(v)) for v in zip(*pts))
+    n, m = np.polyfit(la, lr, 1)[0], np.polyfit(la, lh, 1)[0]
+    sec.claims.append(Claim("runout exponent n in (l_inf - L)/L ~ a^n", f"{n:.2f}",
+                            "report (B&K: " + ", ".join(f"{k} {v:g} +- {e:g}" for k, (v, e) in BK_RUNOUT.items()) + ")", None))
+    sec.claims.append(Claim("height exponent m in H/h_inf ~ a^m", f"{m:.2f}",
+                            "report (B&K: " + ", ".join(f"{k} {v:g}" for k, v in BK_HEIGHT.items()) + ")", None))
+    sec.notes.append("Caveats: B&K's exponents are fits over their whole range of aspect ratios (the abstract quoted here "
+                     "does not give that range) and four materials; below a ~ 0.7 part of the column's top stays in place "
+                     f"(H/h = {pts[0][2]:.3f} at a = {pts[0][0]:g} here), so the height exponent over a <= 1 is not comparable "
+                     "with theirs. The runout exponent is the comparable one; local exponents between neighbouring aspect "
+                     f"ratios here: {np.log(pts[1][1] / pts[0][1]) / np.log(2):.2f} (a = 1/4 to 1/2), "
+                     f"{np.log(pts[2][1] / pts[1][1]) / np.log(2):.2f} (1/2 to 1).")
+    return sec
+
+
 EXPERIMENTS = {f.__name__: f for f in (criteria_a05, criteria_a2, criteria_ring, shape_measures, dissipation, shear_bands, grid_c4, grid_a05,
-                                      timestep, thesis_mode, nu_max, smooth_base, c4_timing)}
+                                      timestep, thesis_mode, nu_max, smooth_base, c4_timing, runout_scaling)}
 
 
 def shown(path):
