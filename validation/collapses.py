@@ -645,14 +645,23 @@ def runout_scaling():
                   ["run"] + RUN_COLS + ["a = H/L", "runout m", "(l - L)/L", "height m", "H/h"],
                   notes=[f"Domain 0.8 x 0.24 m, {cells[0]}x{cells[1]} cells, the C4 case otherwise (mu(I), mu_wall = 0.317 on the "
                          "base), run to 1 s. Exponents by least squares over the three aspect ratios."])
-    L, pts = 0.2, []
+    L, pts, rough = 0.2, [], []
     for H in SCALING_H:
-        r = c4_run(cells, f"H{H:g}", ["domain.hi=[0.8,0.24]", f"initial.regions.0.hi=[0.2,{H}]", "time.end=1.0"])
+        ov = ["domain.hi=[0.8,0.24]", f"initial.regions.0.hi=[0.2,{H}]", "time.end=1.0"]
+        r = c4_run(cells, f"H{H:g}", ov)
         a, lr, hr = H / L, (r.probe["runout"] - L) / L, H / r.probe["height"]
         pts.append((a, lr, hr))
         sec.rows.append([r.name] + r.cols() + [f"{a:g}", f3(r.probe["runout"]), f3(lr), f3(r.probe["height"]), f3(hr)])
+        # the same with a rough (no-slip) base: is the steep exponent the smooth base's sliding?
+        q = c4_run(cells, f"H{H:g}_noslip", ov + ['boundaries.y_lo={type="no_slip"}'])
+        rough.append((q.probe["runout"] - L) / L)
+        sec.rows.append([q.name] + q.cols() + [f"{a:g}", f3(q.probe["runout"]), f3(rough[-1]), f3(q.probe["height"]),
+                                                f3(H / q.probe["height"])])
     la, lr, lh = (np.log(np.array(v)) for v in zip(*pts))
     n, m = np.polyfit(la, lr, 1)[0], np.polyfit(la, lh, 1)[0]
+    n_rough = np.polyfit(la, np.log(rough), 1)[0]
+    sec.claims.append(Claim("runout exponent with a no-slip base instead of mu_wall = 0.317", f"{n_rough:.2f}",
+                            "report (does the smooth base's sliding set the exponent?)", None))
     sec.claims.append(Claim("runout exponent n in (l_inf - L)/L ~ a^n", f"{n:.2f}",
                             "report (B&K: " + ", ".join(f"{k} {v:g} +- {e:g}" for k, (v, e) in BK_RUNOUT.items()) + ")", None))
     sec.claims.append(Claim("height exponent m in H/h_inf ~ a^m", f"{m:.2f}",
