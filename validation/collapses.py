@@ -214,8 +214,8 @@ def lode_census(r: Run, beyond: float):
     surface cells."""
     n = below = above = 0
     rng, inner = [np.inf, -np.inf], [np.inf, -np.inf]
-    for t, _ in read_pvd(r.out / "fields.pvd"):
-        _, _, f = frame(r, t)
+    for _, path in read_pvd(r.out / "fields.pvd"):
+        f = read_vtr(path)[1]
         moving = f["D_norm"] > MIN_RATE
         th = f["lode_angle"]
         m = (f["alpha.sand"] > 0.5) & moving
@@ -632,7 +632,6 @@ def c4_timing():
                             f"{f3(series(base_mid, 'runout')[:, 1].max())} / {f3(series(air, 'runout')[:, 1].max())} m",
                             "report (is the late settling the air's doing?)", None))
     return sec
-
 
 
 def runout_scaling():

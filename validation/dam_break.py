@@ -129,8 +129,8 @@ def main(quick: bool = False):
                   "points."]
     lines += ["", "Energy: the water's kinetic energy over the potential energy it has released (1 = nothing "
                   "dissipated), every step in t = 0.1 ... 0.25 s, before the front reaches the wall:"]
-    for key, (out, s) in results.items():
-        t, r = energy_ratio(out)
+    for key, (out, _) in results.items():
+        _, r = energy_ratio(out)
         lines.append(f"- {key}: {r.min():.4f} ... {r.max():.4f} (at t = 0.25 s: {r[-1]:.4f})")
     lines += ["", "Near 1 means the computed collapse dissipates almost nothing before the impact, as an inviscid "
                   "collapse would; whether the experiments' slower fronts come from losses this 2D laminar model has "

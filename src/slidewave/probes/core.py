@@ -385,14 +385,14 @@ class IntegralProbe(Probe):
         self._w = np.broadcast_to(grid.cell_volume * grid.full_volume_factor, grid.shape)
         if quantity == "potential_energy":
             # -g . x per cell (J/kg), fixed for the run
-            self._height = -sum(float(g) * x for g, x in zip(gravity, grid.mesh()))
+            self._potential = -sum(float(g) * x for g, x in zip(gravity, grid.mesh()))
 
     def value(self, alpha: np.ndarray, u: np.ndarray | None = None) -> float:
         a = np.asarray(alpha, dtype=float) * self._w
         if self.quantity == "volume":
             return float(np.sum(a))
         if self.quantity == "potential_energy":
-            return float(self.density * np.sum(a * self._height))
+            return float(self.density * np.sum(a * self._potential))
         return float(0.5 * self.density * np.sum(a * np.sum(np.asarray(u, dtype=float) ** 2, axis=0)))
 
     def sample(self, fields, t):
