@@ -95,6 +95,30 @@ def test_run_passes_the_case_to_the_runner_and_maps_failures(monkeypatch, tmp_pa
     assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
 
 
+def test_run_output_folder_problems_give_one_line(monkeypatch, tmp_path):
+    """--out naming an existing file exits 2 before any work; a write failing during the run
+    (here: a full disk) exits 1; both with one line and no traceback."""
+    import sys
+
+    ok = _FakeRunner(fail=False)
+    monkeypatch.setitem(sys.modules, "slidewave.runner", ok)
+    (tmp_path / "afile").write_text("x")
+    r = runner.invoke(app, ["run", str(CASES / "dam_break.toml"), "--out", str(tmp_path / "afile"), "-q"])
+    assert r.exit_code == 2 and ok.calls == []
+    assert r.stderr.startswith("error: --out: cannot use") and "afile" in r.stderr
+    assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr + r.stdout
+
+    class _DiskFull(_FakeRunner):
+        def run_case(self, case, out_dir, restart, progress):
+            raise OSError(28, "No space left on device", str(out_dir / "fields_000003.vtr"))
+
+    monkeypatch.setitem(sys.modules, "slidewave.runner", _DiskFull(fail=False))
+    r = runner.invoke(app, ["run", str(CASES / "dam_break.toml"), "--out", str(tmp_path / "o"), "-q"])
+    assert r.exit_code == 1
+    assert r.stderr.startswith("error: writing the outputs failed:") and "No space left on device" in r.stderr
+    assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr + r.stdout
+
+
 @pytest.mark.parametrize("args, start", [
     (["--cells", "64x32"], "error: --cells needs --case"),
     (["--case", "CASE", "--quick"], "error: --quick picks"),

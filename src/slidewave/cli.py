@@ -168,11 +168,18 @@ def run(
     sim_error = getattr(runner, "SimulationError", None)
     sim_errors = (sim_error,) if isinstance(sim_error, type) and issubclass(sim_error, BaseException) else ()
     try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as e:  # an existing file, no permission, a read-only disk: bad input, before any work
+        raise _fail(f"--out: cannot use {str(out_dir)!r} as the output folder: {e.strerror or e} "
+                    "(allowed: a folder that exists or can be created, writable)", 2) from None
+    try:
         result = runner.run_case(c, out_dir=out_dir, restart=restart, progress=not quiet)
     except CaseError as e:
         raise _fail(str(e), 2) from None
     except sim_errors as e:
         raise _fail(str(e), 1) from None
+    except OSError as e:  # e.g. the disk filled up: the outputs written so far stay readable (atomic writes)
+        raise _fail(f"writing the outputs failed: {e.filename or out_dir}: {e.strerror or e}", 1) from None
     if not quiet and isinstance(result, dict):
         scalars = {k: v for k, v in result.items() if isinstance(v, (int, float, str)) and not isinstance(v, bool)}
         if scalars:
