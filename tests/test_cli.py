@@ -29,6 +29,10 @@ def test_check_valid_case():
     (["--set", "domain.cells=[128,62]"], "error: domain.cells: must be divisible by 4"),
     (["-s", "domain.cell=[128,64]"], "error: domain.cell: unknown key 'cell'"),
     (["--set", "time.end"], "error: --set: expected key=value"),
+    # geometry checks that need the cut cells (slidewave check embeds the solids)
+    (["--set", 'solids=[{shape="box",lo=[0,0],hi=[0.584,0.35]}]'], "error: solids: the solids cover the whole domain"),
+    (["--set", 'solids=[{shape="box",lo=[0,0],hi=[0.2,0.3]}]'],
+     "error: initial.regions.0: the water region lies wholly inside the solids"),
 ])
 def test_check_bad_case_exits_2(args, start):
     r = runner.invoke(app, ["check", str(CASES / "dam_break.toml"), *args])

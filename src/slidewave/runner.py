@@ -135,6 +135,27 @@ def initial_fields(case, grid: Grid, components):
     return frac, u
 
 
+def check_open_volume(case, grid: Grid, geom: Geometry) -> None:
+    """Solids that leave no fluid, or an initial region wholly inside them, are case errors
+    (a run would go on with zero volumes and say nothing)."""
+    from .grid.regions import fill_fraction
+    from .grid.shapes import shape_from_spec
+    from .io.case import CaseError
+
+    if not case.solids:
+        return
+    open_frac = np.asarray(geom.open_frac)
+    if not np.any(open_frac > 0):
+        raise CaseError.make("solids", "the solids cover the whole domain", shown=f"{len(case.solids)} solid(s)",
+                             allowed="solids that leave open (fluid) cells")
+    for i, reg in enumerate(case.initial.regions):
+        f = fill_fraction(grid, shape_from_spec(_shape_dict(reg), grid.ndim, grid.axisymmetric))
+        if np.sum(f) > 0 and not np.any(f * open_frac > 0):
+            raise CaseError.make(f"initial.regions.{i}", f"the {reg.component} region lies wholly inside the solids",
+                                 shown=f"a {reg.shape} of {reg.component}",
+                                 allowed="a region that overlaps the open (fluid) part of the domain")
+
+
 def build(case):
     """Model, geometry and initial state for a case."""
     grid = case.grid()
@@ -153,6 +174,7 @@ def build(case):
                       if _sides(case)[d][k] == "friction")
     model = Model(grid, _sides(case), phys, num, _inlets(case, components), frictions)
     geom = build_geometry(case, grid)
+    check_open_volume(case, grid, geom)
     frac, u = initial_fields(case, grid, components)
     frac = frac * np.asarray(geom.open_frac)[None]
     frac[0] = 0.0
@@ -186,6 +208,8 @@ def describe_case(case) -> dict[str, Any]:
         "multigrid_levels": nlev,
         "coarsest_grid": list(coarse),
     }
+    if case.solids:  # cut cells cost a moment; only cases with solids need the check
+        check_open_volume(case, grid, build_geometry(case, grid))
     if int(np.prod(coarse)) > 512:
         out["warning"] = (f"multigrid stops at {coarse} (few factors of 2 in the cell counts); "
                           "choose cells divisible by 2^k for a fast solve, e.g. " +
