@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from slidewave import examples_dir
-from slidewave.io.case import load_case
+from slidewave.io.case import CaseError, load_case
 from slidewave.runner import SimulationError, run_case
 
 A = 0.05715  # Martin & Moyce column width (m)
@@ -81,6 +81,13 @@ def test_restart_is_bitwise_identical(tmp_path):
     case_t = load_case(examples_dir() / "dam_break.toml", base + ["time.end=0.04"])
     run_case(case_2t, tmp_path / "straight", progress=False)
     run_case(case_t, tmp_path / "restarted", progress=False)
+    # a restart continues the same case: any other change is refused, naming the field
+    for change, field in (("materials.water.density=500", "materials.water.density"),
+                          ("domain.cells=[64,24]", "domain.cells"), ("time.cfl=0.25", "time.cfl")):
+        other = load_case(examples_dir() / "dam_break.toml", base + ["time.end=0.08", change])
+        with pytest.raises(CaseError) as e:
+            run_case(other, tmp_path / "restarted", restart=True, progress=False)
+        assert str(e.value).startswith(f"{field}: differs from the run being continued"), str(e.value)
     run_case(case_2t, tmp_path / "restarted", restart=True, progress=False)
     a = np.load(tmp_path / "straight" / "checkpoint.npz")
     b = np.load(tmp_path / "restarted" / "checkpoint.npz")

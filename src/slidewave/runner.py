@@ -5,6 +5,7 @@ one compiled time step and writes probes, VTK fields, checkpoints and ``summary.
 """
 from __future__ import annotations
 
+import json
 import math
 import time
 from pathlib import Path
@@ -316,6 +317,42 @@ def _check(info, prev: State, new: State, model: Model, step: int):
                               f"({int(info.v_iter)} iterations, residual {float(info.v_res):.2e})")
 
 
+# what a restart may change: when to stop and how often to checkpoint (everything else would
+# make the continued run a different case, or break the probe and field series already written)
+RESTART_MAY_CHANGE = ("time.end", "time.max_steps", "output.checkpoint_minutes", "description")
+
+
+def _flat(d: dict, pre: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{pre}{k}."))
+        else:
+            out[f"{pre}{k}"] = v
+    return out
+
+
+def check_restart_case(case, previous_toml: str) -> None:
+    """Raise a CaseError naming the first field in which ``case`` differs from the case of the
+    run being continued (its case.toml), apart from RESTART_MAY_CHANGE."""
+    import tomllib
+
+    from .io.case import CaseError, _show, parse_case
+
+    try:
+        before = _flat(parse_case(tomllib.loads(previous_toml)).to_toml_dict())
+    except (tomllib.TOMLDecodeError, CaseError):
+        return  # a case.toml from an older version: nothing reliable to compare against
+    now = _flat(case.to_toml_dict())
+    for key in sorted(set(before) | set(now)):
+        if key in RESTART_MAY_CHANGE or before.get(key) == now.get(key):
+            continue
+        old = before.get(key, "nothing (unset)")
+        raise CaseError.make(key, "differs from the run being continued (--restart)", now.get(key, ...),
+                             f"the run's own value, {_show(old) if key in before else old}; a restart may change only "
+                             + ", ".join(RESTART_MAY_CHANGE[:3]))
+
+
 def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
              max_steps: int | None = None) -> dict:
     from .io.checkpoint import load_checkpoint, save_checkpoint
@@ -353,8 +390,15 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
     if restart:
         if not ckpt_path.exists():
             raise SimulationError(f"--restart: no checkpoint at {ckpt_path}")
+        if (out_dir / "case.toml").exists():
+            check_restart_case(case, (out_dir / "case.toml").read_text())
         arrays, meta = load_checkpoint(ckpt_path)
         state = _state_from(arrays, grid.ndim)
+        if tuple(state.alpha.shape[1:]) != tuple(grid.shape):
+            from .io.case import CaseError
+
+            raise CaseError.make("domain.cells", "differs from the checkpoint's grid (--restart)", list(grid.shape),
+                                 f"the checkpoint's cells, {list(state.alpha.shape[1:])}")
         stats = _Stats.from_meta(meta["stats"])
         n_out = int(meta["n_out"])
         vol0 = np.asarray(meta["vol0"])
