@@ -8,7 +8,7 @@ import pytest
 
 from slidewave import examples_dir
 from slidewave.io.case import CaseError, load_case
-from slidewave.runner import SimulationError, run_case
+from slidewave.runner import SimulationError, check_restart_case, run_case
 
 A = 0.05715  # Martin & Moyce column width (m)
 MM = np.loadtxt(Path(__file__).parents[1] / "validation" / "data" / "martin_moyce_1952.csv",
@@ -97,6 +97,20 @@ def test_restart_is_bitwise_identical(tmp_path):
     fb = (tmp_path / "restarted" / "probes" / "front.csv").read_text()
     assert fa == fb
 
+
+
+def test_restart_keeps_the_runs_default_output_interval():
+    """Without output.every the interval is time.end / 20; extending time.end on a restart keeps
+    the run's interval (the series goes on as it was) instead of refusing or doubling it."""
+    base = ["domain.cells=[32,12]", "output={}"]
+    first = load_case(examples_dir() / "dam_break.toml", base + ["time.end=0.04"])
+    longer = load_case(examples_dir() / "dam_break.toml", base + ["time.end=0.08"])
+    assert (first.output.every, longer.output.every) == (0.002, 0.004)
+    kept = check_restart_case(longer, first.to_toml())
+    assert kept.output.every == 0.002 and kept.time.end == 0.08
+    explicit = load_case(examples_dir() / "dam_break.toml", base + ["time.end=0.08", "output.every=0.01"])
+    with pytest.raises(CaseError, match=r"^output\.every: differs from the run being continued"):
+        check_restart_case(explicit, first.to_toml())
 
 def test_viscous_slump_stable_at_convective_cfl(tmp_path):
     """nu = 1 m^2/s in air: dt from the convective CFL only, hundreds of times the explicit

@@ -332,17 +332,22 @@ def _flat(d: dict, pre: str = "") -> dict:
     return out
 
 
-def check_restart_case(case, previous_toml: str) -> None:
-    """Raise a CaseError naming the first field in which ``case`` differs from the case of the
-    run being continued (its case.toml), apart from RESTART_MAY_CHANGE."""
+def check_restart_case(case, previous_toml: str):
+    """The case to continue with: ``case``, with the run's own output interval where the new
+    one is only the default (time.end / 20, which moves with a new end time). Raises a
+    CaseError naming the first other field in which it differs from the case of the run being
+    continued (its case.toml), apart from RESTART_MAY_CHANGE."""
     import tomllib
 
     from .io.case import CaseError, _show, parse_case
 
     try:
-        before = _flat(parse_case(tomllib.loads(previous_toml)).to_toml_dict())
+        previous = parse_case(tomllib.loads(previous_toml))
     except (tomllib.TOMLDecodeError, CaseError):
-        return  # a case.toml from an older version: nothing reliable to compare against
+        return case  # a case.toml from an older version: nothing reliable to compare against
+    if case.output.every != previous.output.every and case.output.every == case.time.end / 20:
+        case = case.model_copy(update={"output": case.output.model_copy(update={"every": previous.output.every})})
+    before = _flat(previous.to_toml_dict())
     now = _flat(case.to_toml_dict())
     for key in sorted(set(before) | set(now)):
         if key in RESTART_MAY_CHANGE or before.get(key) == now.get(key):
@@ -351,6 +356,7 @@ def check_restart_case(case, previous_toml: str) -> None:
         raise CaseError.make(key, "differs from the run being continued (--restart)", now.get(key, ...),
                              f"the run's own value, {_show(old) if key in before else old}; a restart may change only "
                              + ", ".join(RESTART_MAY_CHANGE[:3]))
+    return case
 
 
 def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
@@ -363,6 +369,8 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    if restart and (out_dir / "case.toml").exists():
+        case = check_restart_case(case, (out_dir / "case.toml").read_text())
     wall0 = time.perf_counter()
     model, geom, state, components = build(case)
     grid = model.grid
@@ -390,8 +398,6 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
     if restart:
         if not ckpt_path.exists():
             raise SimulationError(f"--restart: no checkpoint at {ckpt_path}")
-        if (out_dir / "case.toml").exists():
-            check_restart_case(case, (out_dir / "case.toml").read_text())
         arrays, meta = load_checkpoint(ckpt_path)
         state = _state_from(arrays, grid.ndim)
         if tuple(state.alpha.shape[1:]) != tuple(grid.shape):
