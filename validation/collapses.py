@@ -5,7 +5,7 @@ and the run time of the subaerial collapse C4 (Figs. II.16-II.21, sec. II.3.1).
     .venv/bin/python validation/collapses.py [--quick] [--only NAME[,NAME]] [--out DIR] [--force]
 
 NAME: criteria_a05 criteria_a2 criteria_ring shape_measures dissipation shear_bands grid_c4 grid_a05 timestep
-thesis_mode nu_max smooth_base c4_timing runout_scaling (shape_measures / dissipation / shear_bands reuse the criteria runs).
+thesis_mode nu_max smooth_base c4_timing runout_scaling reproducibility (shape_measures / dissipation / shear_bands reuse the criteria runs).
 Writes validation/collapses.md (every measured number and one PASS / FAIL / INFO line per claim)
 and validation/collapses_*.png. Runs go to DIR/<name> (default validation/runs/collapses); a run
 whose summary.json says "completed" for the same case.toml is reused unless --force.
@@ -674,8 +674,37 @@ def runout_scaling():
     return sec
 
 
+def reproducibility():
+    """Rerun three small runs with this code and compare them with the runs the report reads
+    (reused when their case.toml is unchanged, possibly computed by an earlier version of the
+    code whose solvers rounded differently): are the cached numbers still this code's?"""
+    sec = Section("Reproducibility: three runs redone with this code", ["run", "reused", "steps then / now", "runout diff m",
+                                                                         "height diff m", "max abs d alpha", "max abs d u m/s",
+                                                                         "max abs d p / max p"])
+    sec.notes.append("Each run is recomputed into `_repro/` and its final state (checkpoint.npz) compared with the run "
+                     "the report uses. The solvers are deterministic run to run on one machine; a change of the code "
+                     "that only moves round-off shows here as differences near 1e-12, far below the printed digits.")
+    worst = 0.0
+    for r in (c4_run((48, 20)), crit_run("a05", (60, 24), "DP"), crit_run("a05", (120, 48), "MN")):
+        out = S["out"] / "_repro" / r.name
+        print(f"  redoing {r.name} ...", flush=True)
+        s2 = run_case(r.case, out, progress=False)
+        a, b = np.load(r.out / "checkpoint.npz"), np.load(out / "checkpoint.npz")
+        du = max(float(np.max(np.abs(a[k] - b[k]))) for k in ("u0", "u1"))
+        dp = float(np.max(np.abs(a["p"] - b["p"])) / np.max(np.abs(a["p"])))
+        dr = abs(r.s["probes"]["runout"] - s2["probes"]["runout"])
+        dh = abs(r.s["probes"]["height"] - s2["probes"]["height"])
+        worst = max(worst, dr, dh)
+        sec.rows.append([r.name, "yes" if r.cached else "no (both runs from this code)", f"{r.s['steps']} / {s2['steps']}",
+                         f"{dr:.1e}", f"{dh:.1e}", f"{float(np.max(np.abs(a['alpha'] - b['alpha']))):.1e}", f"{du:.1e}", f"{dp:.1e}"])
+    sec.claims.append(Claim("largest runout or height difference, reused run vs this code", f"{worst:.1e} m",
+                            "report (the tables print 4 digits, i.e. 0.1 mm and coarser)", None))
+    return sec
+
+
 EXPERIMENTS = {f.__name__: f for f in (criteria_a05, criteria_a2, criteria_ring, shape_measures, dissipation, shear_bands, grid_c4, grid_a05,
-                                      timestep, thesis_mode, nu_max, smooth_base, c4_timing, runout_scaling)}
+                                      timestep, thesis_mode, nu_max, smooth_base, c4_timing, runout_scaling,
+                                      reproducibility)}
 
 
 def shown(path):
