@@ -7,13 +7,21 @@ from slidewave.io.case import load_case
 from slidewave.runner import run_case
 
 
-def test_granular_collapse_mu_I_coarse(tmp_path):
+C4_03 = ["time.end=0.3", "output.every=0.3"]
+
+
+@pytest.fixture(scope="module")
+def c4_coarse_2d(tmp_path_factory):
+    out = tmp_path_factory.mktemp("c4_2d")
+    case = load_case(examples_dir() / "balmforth_kerswell.toml", ["domain.cells=[48,20]"] + C4_03)
+    return out, run_case(case, out, progress=False)
+
+
+def test_granular_collapse_mu_I_coarse(c4_coarse_2d):
     """C4 on a coarse grid for 0.3 s: stable at convective steps (hundreds of times the viscous
     limit of nu_max = 1 m^2/s), sand volume to 1e-10, the viscosity truncated to [nu_min, nu_max]
     with the resting core at nu_max and the flowing front below it, and the front moving out."""
-    case = load_case(examples_dir() / "balmforth_kerswell.toml",
-                     ["domain.cells=[48,20]", "time.end=0.3", "output.every=0.3"])
-    s = run_case(case, tmp_path, progress=False)
+    tmp_path, s = c4_coarse_2d
     assert s["status"] == "completed"
     v = s["volumes"]["sand"]
     assert abs(v["final"] - v["initial"]) / v["initial"] < 1e-10
@@ -28,6 +36,27 @@ def test_granular_collapse_mu_I_coarse(tmp_path):
     assert nu.max() <= 1.0 + 1e-12 and nu.min() >= 1e-4 - 1e-12
     assert np.isclose(nu.max(), 1.0) and nu.min() < 0.5
 
+
+
+def test_c4_in_3d_is_the_2d_collapse(c4_coarse_2d, tmp_path):
+    """C4 extruded in y between free-slip side walls (48x4x20, mu(I), mu_wall on the floor): the
+    3D viscous operator, strain-rate invariants and wall friction reduce to the 2D ones, so the
+    runout and height equal the 2D run's to 1e-9 m (measured 6e-12 m at 0.8 s) in the same
+    number of steps, and the sand volume is conserved to 1e-10."""
+    _, s2 = c4_coarse_2d
+    case = load_case(examples_dir() / "balmforth_kerswell.toml", C4_03 + [
+        "domain.lo=[0.0,0.0,0.0]", "domain.hi=[0.5,0.05,0.2]", "domain.cells=[48,4,20]",
+        "initial.regions.0.lo=[0.0,0.0,0.0]", "initial.regions.0.hi=[0.2,0.05,0.1]",
+        'boundaries.y_lo={type="free_slip"}', 'boundaries.y_hi={type="free_slip"}',
+        'boundaries.z_lo={type="no_slip",mu_wall=0.317}', 'boundaries.z_hi={type="open"}',
+        "physics.gravity=[0.0,0.0,-9.81]", "probes.0.at=[0.025,0.002]"])
+    s3 = run_case(case, tmp_path, progress=False)
+    assert s3["status"] == "completed" and s3["steps"] == s2["steps"]
+    for k in ("runout", "height"):
+        assert abs(s3["probes"][k] - s2["probes"][k]) < 1e-9, (k, s3["probes"][k], s2["probes"][k])
+    v = s3["volumes"]["sand"]
+    assert abs(v["final"] - v["initial"]) / v["initial"] < 1e-10
+    assert s2["probes"]["runout"] > 0.25  # it did collapse
 
 C4_COARSE = ["domain.cells=[48,20]", "time.end=0.5", "output.every=0.5"]
 C4_VARIANTS = {
