@@ -5,7 +5,7 @@ and the run time of the subaerial collapse C4 (Figs. II.16-II.21, sec. II.3.1).
     .venv/bin/python validation/collapses.py [--quick] [--only NAME[,NAME]] [--out DIR] [--force]
 
 NAME: criteria_a05 criteria_a2 criteria_ring shape_measures dissipation shear_bands grid_c4 grid_a05 timestep
-thesis_mode nu_max smooth_base c4_timing runout_scaling reproducibility (shape_measures / dissipation / shear_bands reuse the criteria runs).
+thesis_mode nu_max smooth_base c4_timing c4_pressure runout_scaling reproducibility (shape_measures / dissipation / shear_bands reuse the criteria runs).
 Writes validation/collapses.md (every measured number and one PASS / FAIL / INFO line per claim)
 and validation/collapses_*.png. Runs go to DIR/<name> (default validation/runs/collapses); a run
 whose summary.json says "completed" for the same case.toml is reused unless --force.
@@ -586,10 +586,16 @@ def nu_max():
 def smooth_base():
     sec = Section("Smooth base mu_wall = 0.317 vs no-slip, C4 (Fig. II.21)", ["run"] + RUN_COLS + ["runout m", "height m"])
     a, b = c4_run(G("coarse_c4")), c4_run(G("coarse_c4"), "noslip", ['boundaries.y_lo={type="no_slip"}'])
-    for r in (a, b):
+    # the thesis puts mu_wall "at smooth surfaces": the back wall of the box is as smooth as its base
+    c = c4_run(G("coarse_c4"), "backwall", ['boundaries.x_lo={type="no_slip", mu_wall=0.317}'])
+    for r in (a, b, c):
         sec.rows.append([r.name] + r.cols() + [f3(r.probe["runout"]), f3(r.probe["height"])])
     sec.claims.append(Claim("smooth base runs out further", f"{f3(a.probe['runout'])} m vs no-slip {f3(b.probe['runout'])} m "
                             f"({pct(rel(a.probe['runout'], b.probe['runout']))})", "runout longer with mu_wall (sec. II.3.3)", a.probe["runout"] > b.probe["runout"]))
+    sec.claims.append(Claim("mu_wall on the back wall (x = 0) as well as on the base",
+                            f"runout {f3(c.probe['runout'])} vs {f3(a.probe['runout'])} m ({rel(c.probe['runout'], a.probe['runout']):.1e} relative), "
+                            f"height {f3(c.probe['height'])} vs {f3(a.probe['height'])} m, settled after {settle_time(c):.3f} / {settle_time(a):.3f} s",
+                            "report (does the friction of the smooth back wall matter?)", None))
     plot_profiles("smooth_base", [("mu_wall 0.317", profile(a), {}), ("no-slip", profile(b), {})], "C4: base friction")
     return sec
 
@@ -633,6 +639,52 @@ def c4_timing():
                             "report (is the late settling the air's doing?)", None))
     return sec
 
+
+def c4_pressure():
+    """Fig. II.8 without its experimental line: total pressure (the two-component model's
+    effective pressure, II.34), velocity and the surface alpha_s = 0.5 during the collapse, and
+    the final pile's pressure against its weight."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    r = c4_run(G("timing_c4"))
+    times = (0.1, 0.2, 0.4, None)
+    sec = Section("Total pressure during the collapse, C4 (Fig. II.8)", ["t s", "max p Pa", "max |u| m/s (sand)", "sand cells"])
+    rho, g = r.case.materials["sand"].density, abs(r.case.gravity[1])
+    fig, axes = plt.subplots(len(times), 1, figsize=(7, 2.0 * len(times)), layout="constrained", sharex=True)
+    for ax, t in zip(axes, times):
+        tt, (xn, zn), f = frame(r, t)
+        xc, zc = 0.5 * (xn[1:] + xn[:-1]), 0.5 * (zn[1:] + zn[:-1])
+        sand = f["alpha.sand"] > 0.5
+        speed = np.hypot(f["u"][0], f["u"][1])
+        sec.rows.append([f"{tt:.2f}", f"{f['p'][sand].max():.0f}", f"{speed[sand].max():.3f}", int(sand.sum())])
+        pm = ax.pcolormesh(xn, zn, np.ma.masked_where(~sand, f["p"]).T, cmap="viridis", vmin=0, vmax=rho * g * 0.1, shading="flat")
+        ax.contour(xc, zc, f["alpha.sand"].T, levels=[0.5], colors="k", linewidths=1)
+        k = max(1, len(xc) // 36)
+        X, Z = np.meshgrid(xc[::k], zc[::k], indexing="ij")
+        m = sand[::k, ::k]
+        ax.quiver(X[m], Z[m], f["u"][0][::k, ::k][m], f["u"][1][::k, ::k][m], scale=8, width=0.002)
+        ax.set(ylabel="z [m]", title=f"t = {tt:.2f} s", aspect="equal", xlim=(0, 0.5), ylim=(0, 0.12))
+    axes[-1].set_xlabel("x [m]")
+    fig.colorbar(pm, ax=axes, label="total pressure p [Pa]", shrink=0.6)
+    fig.savefig(HERE / "collapses_c4_pressure.png", dpi=120)
+    plt.close(fig)
+    # the pile at rest: the pressure at the first cell centre over the weight of the column above it
+    _, (xn, zn), f = frame(r)
+    dz = zn[1] - zn[0]
+    h = f["alpha.sand"].sum(axis=1) * dz
+    cols = h > 0.2 * h.max()  # the pile, not its thin toe
+    ratio = f["p"][cols, 0] / (rho * g * (h[cols] - 0.5 * dz))
+    sec.notes.append(f"`collapses_c4_pressure.png` ({r.name}): p inside the slide (alpha_s > 0.5) on a 0 ... rho g H = "
+                     f"{rho * g * 0.1:.0f} Pa scale, velocity arrows, the surface alpha_s = 0.5. There is no experimental "
+                     "pile here to draw beside it (Fig. II.8's dashed line).")
+    sec.claims.append(Claim("final pile: base pressure over the weight of the column above (rho g (h - dz/2))",
+                            f"median {np.median(ratio):.3f}, {ratio.min():.3f} ... {ratio.max():.3f} over the {int(cols.sum())} columns "
+                            f"thicker than 20 % of the peak", "report (1 = lithostatic; a heap at rest carries part of its weight "
+                            "by shear between columns)", None))
+    return sec
 
 def runout_scaling():
     """C4's column at three aspect ratios (L = 0.2 m, H = 0.05 / 0.1 / 0.2 m, 1 s): the exponents of
@@ -703,8 +755,8 @@ def reproducibility():
 
 
 EXPERIMENTS = {f.__name__: f for f in (criteria_a05, criteria_a2, criteria_ring, shape_measures, dissipation, shear_bands, grid_c4, grid_a05,
-                                      timestep, thesis_mode, nu_max, smooth_base, c4_timing, runout_scaling,
-                                      reproducibility)}
+                                      timestep, thesis_mode, nu_max, smooth_base, c4_timing, c4_pressure,
+                                      runout_scaling, reproducibility)}
 
 
 def shown(path):
