@@ -5,7 +5,6 @@ one compiled time step and writes probes, VTK fields, checkpoints and ``summary.
 """
 from __future__ import annotations
 
-import json
 import math
 import time
 from pathlib import Path
@@ -109,17 +108,23 @@ def build_geometry(case, grid: Grid) -> Geometry:
                     tuple(tuple(jnp.asarray(x) for x in pair) for pair in shear_inverse_lengths(grid, eg)))
 
 
-def initial_fields(case, grid: Grid, components):
-    """Component fractions (all components, background first) and face velocities."""
+def region_fills(case, grid: Grid) -> list[np.ndarray]:
+    """Volume fraction of each cell inside each initial region, in the case's order."""
     from .grid.regions import fill_fraction
     from .grid.shapes import shape_from_spec
 
+    return [fill_fraction(grid, shape_from_spec(_shape_dict(reg), grid.ndim, grid.axisymmetric))
+            for reg in case.initial.regions]
+
+
+def initial_fields(case, grid: Grid, components, fills=None):
+    """Component fractions (all components, background first) and face velocities;
+    ``fills``: the regions' ``region_fills`` if already computed."""
     nc = len(components)
     frac = np.zeros((nc,) + grid.shape)
     frac[0] = 1.0
     vel = np.zeros((grid.ndim,) + grid.shape)
-    for reg in case.initial.regions:
-        f = fill_fraction(grid, shape_from_spec(_shape_dict(reg), grid.ndim, grid.axisymmetric))
+    for reg, f in zip(case.initial.regions, region_fills(case, grid) if fills is None else fills):
         k = components.index(reg.component)
         frac = frac * (1.0 - f)[None]
         frac[k] += f
@@ -136,11 +141,9 @@ def initial_fields(case, grid: Grid, components):
     return frac, u
 
 
-def check_open_volume(case, grid: Grid, geom: Geometry) -> None:
+def check_open_volume(case, geom: Geometry, fills: list) -> None:
     """Solids that leave no fluid, or an initial region wholly inside them, are case errors
-    (a run would go on with zero volumes and say nothing)."""
-    from .grid.regions import fill_fraction
-    from .grid.shapes import shape_from_spec
+    (a run would go on with zero volumes and say nothing). ``fills``: ``region_fills``."""
     from .io.case import CaseError
 
     if not case.solids:
@@ -149,8 +152,7 @@ def check_open_volume(case, grid: Grid, geom: Geometry) -> None:
     if not np.any(open_frac > 0):
         raise CaseError.make("solids", "the solids cover the whole domain", shown=f"{len(case.solids)} solid(s)",
                              allowed="solids that leave open (fluid) cells")
-    for i, reg in enumerate(case.initial.regions):
-        f = fill_fraction(grid, shape_from_spec(_shape_dict(reg), grid.ndim, grid.axisymmetric))
+    for i, (reg, f) in enumerate(zip(case.initial.regions, fills)):
         if np.sum(f) > 0 and not np.any(f * open_frac > 0):
             raise CaseError.make(f"initial.regions.{i}", f"the {reg.component} region lies wholly inside the solids",
                                  shown=f"a {reg.shape} of {reg.component}",
@@ -175,8 +177,9 @@ def build(case):
                       if _sides(case)[d][k] == "friction")
     model = Model(grid, _sides(case), phys, num, _inlets(case, components), frictions)
     geom = build_geometry(case, grid)
-    check_open_volume(case, grid, geom)
-    frac, u = initial_fields(case, grid, components)
+    fills = region_fills(case, grid)
+    check_open_volume(case, geom, fills)
+    frac, u = initial_fields(case, grid, components, fills)
     frac = frac * np.asarray(geom.open_frac)[None]
     frac[0] = 0.0
     alpha = frac[1:] / np.where(np.asarray(geom.open_frac) > 0, np.asarray(geom.open_frac), 1.0)[None]
@@ -210,7 +213,7 @@ def describe_case(case) -> dict[str, Any]:
         "coarsest_grid": list(coarse),
     }
     if case.solids:  # cut cells cost a moment; only cases with solids need the check
-        check_open_volume(case, grid, build_geometry(case, grid))
+        check_open_volume(case, build_geometry(case, grid), region_fills(case, grid))
     if int(np.prod(coarse)) > 512:
         out["warning"] = (f"multigrid stops at {coarse} (few factors of 2 in the cell counts); "
                           "choose cells divisible by 2^k for a fast solve, e.g. " +
