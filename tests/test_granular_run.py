@@ -37,7 +37,6 @@ def test_granular_collapse_mu_I_coarse(c4_coarse_2d):
     assert np.isclose(nu.max(), 1.0) and nu.min() < 0.5
 
 
-
 def test_c4_in_3d_is_the_2d_collapse(c4_coarse_2d, tmp_path):
     """C4 extruded in y between free-slip side walls (48x4x20, mu(I), mu_wall on the floor): the
     3D viscous operator, strain-rate invariants and wall friction reduce to the 2D ones, so the
@@ -57,6 +56,7 @@ def test_c4_in_3d_is_the_2d_collapse(c4_coarse_2d, tmp_path):
     v = s3["volumes"]["sand"]
     assert abs(v["final"] - v["initial"]) / v["initial"] < 1e-10
     assert s2["probes"]["runout"] > 0.25  # it did collapse
+
 
 C4_COARSE = ["domain.cells=[48,20]", "time.end=0.5", "output.every=0.5"]
 C4_VARIANTS = {

@@ -98,7 +98,6 @@ def test_restart_is_bitwise_identical(tmp_path):
     assert fa == fb
 
 
-
 def test_restart_keeps_the_runs_default_output_interval():
     """Without output.every the interval is time.end / 20; extending time.end on a restart keeps
     the run's interval (the series goes on as it was) instead of refusing or doubling it."""
@@ -111,6 +110,7 @@ def test_restart_keeps_the_runs_default_output_interval():
     explicit = load_case(examples_dir() / "dam_break.toml", base + ["time.end=0.08", "output.every=0.01"])
     with pytest.raises(CaseError, match=r"^output\.every: differs from the run being continued"):
         check_restart_case(explicit, first.to_toml())
+
 
 def test_viscous_slump_stable_at_convective_cfl(tmp_path):
     """nu = 1 m^2/s in air: dt from the convective CFL only, hundreds of times the explicit
