@@ -35,8 +35,8 @@ from pathlib import Path
 import numpy as np
 
 from slidewave import examples_dir
-from slidewave.analysis.profile import (film_free_difference, pile_profile, read_profile_csv, runout_and_height,
-                                        shape_difference)
+from slidewave.analysis.profile import (film_free_difference, on_ref_columns, pile_profile, read_profile_csv,
+                                        runout_and_height, shape_difference)
 from slidewave.io.case import Physics, load_case
 from slidewave.io.vtk import read_pvd, read_vtr
 from slidewave.runner import run_case
@@ -335,6 +335,10 @@ def criteria(key, fig):
             sec.claims += a05_shape_checks(h0)
         if key == "ring":
             sec.claims.append(ring_fine_check(h0))
+    at = {c: where_largest(prof[c], prof["DP"]) for c in ("MC", "MN")}
+    sec.claims.append(Claim("where the largest surface difference vs DP is",
+                            "; ".join(f"{c} {1000 * dz:+.2f} mm at r = {x:.3f} m (DP surface z = {z:.3f} m)" for c, (x, z, dz) in at.items())
+                            + f"; DP runout {f3(runout_and_height(prof['DP'])[0])} m", "report (+: the criterion's pile is higher there)", None))
     for ratio, target in (("mc_dp", 1.40), ("mn_dp", 1.25)):
         v = float(np.nanmax([r.s["analysis"][f"stress_ratio_{ratio}"]["max"] or np.nan for r in runs.values()]))
         sec.claims.append(Claim(f"max stress ratio {ratio.upper().replace('_', '/')}", f3(v), f"~{target} (±5 %)",
@@ -369,6 +373,13 @@ def criteria(key, fig):
             curves.append((lab, profile(r, t), {"color": colours[c], "ls": ls}))
     plot_profiles(f"criteria_{key}", curves, f"{key} {cells[0]}x{cells[1]}: pile profiles ({fig})")
     return sec
+
+
+def where_largest(p, ref):
+    """(x, z_s of ref, dz) at the column where p's surface differs most from ref's [m]."""
+    (za, _), (zb, _) = on_ref_columns(p, ref)
+    i = int(np.argmax(np.abs(za - zb)))
+    return float(ref["x"][i]), float(zb[i]), float(za[i] - zb[i])
 
 
 def strict_and_thick(ref: Run, r: Run, h0):
