@@ -682,8 +682,8 @@ def c4_pressure():
     fig.colorbar(pm, ax=axes, label="total pressure p [Pa]", shrink=0.6)
     fig.savefig(HERE / "collapses_c4_pressure.png", dpi=120)
     plt.close(fig)
-    # the pile at rest: the pressure at the first cell centre over the weight of the column above it
-    _, (xn, zn), f = frame(r)
+    # the pile at rest (the last frame, still in f): the pressure at the first cell centre over the
+    # weight of the column above it
     dz = zn[1] - zn[0]
     h = f["alpha.sand"].sum(axis=1) * dz
     cols = h > 0.2 * h.max()  # the pile, not its thin toe
@@ -696,6 +696,7 @@ def c4_pressure():
                             f"thicker than 20 % of the peak", "report (1 = lithostatic; a heap at rest carries part of its weight "
                             "by shear between columns)", None))
     return sec
+
 
 def runout_scaling():
     """C4's column at three aspect ratios (L = 0.2 m, H = 0.05 / 0.1 / 0.2 m, 1 s): the exponents of
