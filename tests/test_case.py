@@ -175,6 +175,9 @@ def test_cells_not_divisible_by_4():
     (["domain.cells=[128.0,64]"], "domain.cells.0", "expected an integer"),
     (["time.cfl=2"], "time.cfl", "must be <= 1"),
     (["solver.tol=0.1"], "solver.tol", "must be < 0.001"),
+    (["boundaries.y_lo={type='no_slip', wall_law='face_viscosity'}"], "boundaries.y_lo.wall_law", "wall_law needs mu_wall"),
+    (["boundaries.y_lo={type='no_slip', mu_wall=0.3, wall_law='viscous'}"], "boundaries.y_lo.wall_law",
+     "'coulomb' or 'face_viscosity'"),
 ])
 def test_other_rules(overrides, field, part):
     msg = error_of(overrides=overrides)

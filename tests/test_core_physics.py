@@ -1,9 +1,12 @@
 """Core solver against analytic solutions: hydrostatics, Poiseuille (1 and 2 layers, planar and
 axisymmetric) at time steps far beyond the explicit viscous limit, Taylor-Green decay."""
+import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
 from helpers import make_case, simulate
+from slidewave.runner import build
 
 G = 9.81
 
@@ -227,6 +230,57 @@ def test_wall_friction_decelerates_a_plug_at_mu_g():
     expected = 1.0 - mu * G * T
     assert abs(U - expected) / expected < 0.01
 
+
+
+def _granular_plug_case(law, nu_min, T):
+    """A 0.25 m granular layer (DP, mu = 0.5, nu_max = 100: a plug, as its shear stays below
+    half its strength) sliding at 1 m/s in a periodic channel on a friction floor mu_wall = 0.05
+    with the given wall law; dz = H / 8, dt = 5 ms."""
+    visc = {"model": "drucker_prager", "mu": 0.5, "nu_min": nu_min, "nu_max": 100.0}
+    return make_case(
+        materials={"air": {"density": 1.0, "viscosity": {"model": "newtonian", "nu": 1.48e-5}},
+                   "slide": {"density": 1430.0, "viscosity": visc}},
+        domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [0.25, 0.5], "cells": [8, 16]},
+        initial={"background": "air", "regions": [{"component": "slide", "shape": "below", "level": 0.25,
+                                                   "velocity": [1.0, 0.0]}]},
+        boundaries={"x_lo": {"type": "periodic"}, "x_hi": {"type": "periodic"},
+                    "y_lo": {"type": "no_slip", "mu_wall": 0.05, "wall_law": law}, "y_hi": {"type": "open"}},
+        time={"end": T, "dt_max": 0.005, "dt_init": 0.005, "cfl": 0.5})
+
+
+def _plug_speed(case, s):
+    a = np.asarray(s.alpha[case.component_names.index("slide") - 1])
+    u = np.asarray(s.u[0])[:-1]
+    return (a * u).sum() / a.sum()
+
+
+def test_face_viscosity_wall_law_is_coulomb_until_nu_min_binds():
+    """wall_law = "face_viscosity" (the thesis' wall face viscosity from mu_wall, truncated to the
+    material's [nu_min, nu_max]). With a negligible nu_min it is the Coulomb law: the plug slows
+    at mu_wall g (both laws to 1e-6 of each other, 1 % of the analytic speed). With nu_min =
+    0.01 m^2/s the floor binds, whatever mu_wall: each step the layer's x momentum falls by
+    the wall shear 2 rho nu_min u_1 / dz times the floor area and dt, u_1 the new speed of the
+    wall-adjacent faces (1e-9 of the change; 9e-13 measured); the mean speed then decays nearly as
+    exp(-2 nu_min t / (dz H)) (0.607 against 0.599 at 0.2 s: the top cells, at p ~ 0, are at
+    nu_min too and lag the plug)."""
+    T, H, dz, mu, rho = 0.2, 0.25, 0.5 / 16, 0.05, 1430.0
+    cases = [_granular_plug_case(law, 1e-6, T) for law in ("coulomb", "face_viscosity")]
+    coulomb, face = (_plug_speed(c, simulate(c)[2]) for c in cases)
+    assert abs(coulomb - (1.0 - mu * G * T)) / (1.0 - mu * G * T) < 0.01
+    assert abs(face - coulomb) < 1e-6
+    case = _granular_plug_case("face_viscosity", 0.01, T)
+    model, geom, s, _ = build(case)
+    step = jax.jit(model.step)
+    dx = 0.25 / 8
+    momentum = lambda st: float(np.sum(np.asarray(model.density(st.alpha)) * np.asarray(st.u[0])[:-1]) * dx * dz)
+    errs = []
+    while float(s.t) < T * (1 - 1e-12):
+        new, _ = step(s, geom, jnp.asarray(T))
+        shear = 2 * rho * 0.01 / dz * float(np.sum(np.asarray(new.u[0])[:-1, 0])) * dx
+        errs.append(abs(momentum(s) - momentum(new) - float(new.t - s.t) * shear) / (momentum(s) - momentum(new)))
+        s = new
+    assert len(errs) == 40 and max(errs) < 1e-9, max(errs)
+    assert abs(_plug_speed(case, s) - np.exp(-2 * 0.01 * T / (dz * H))) < 0.02
 
 def _embedded_channel(cells, hi_y, solids):
     """Channel periodic in x, nu = 1, body force 1e-3 m/s^2 along x, steady after 60 steps."""

@@ -172,8 +172,8 @@ def build(case):
     num = Numerics(cfl=t.cfl, dt_max=t.dt_max, dt_init=t.dt_init, viscous_cfl=t.viscous_cfl,
                    tol=case.solver.tol, viscous_tol=case.solver.viscous_tol, max_iter=case.solver.max_iter,
                    preconditioner=case.solver.preconditioner)
-    frictions = tuple((d, k, float(case.boundary(f"{SIDE_NAMES[d]}_{end}").mu_wall))
-                      for d in range(case.ndim) for k, end in enumerate(("lo", "hi"))
+    walls = {(d, k): case.boundary(f"{SIDE_NAMES[d]}_{end}") for d in range(case.ndim) for k, end in enumerate(("lo", "hi"))}
+    frictions = tuple((d, k, float(b.mu_wall), b.wall_law or "coulomb") for (d, k), b in walls.items()
                       if _sides(case)[d][k] == "friction")
     model = Model(grid, _sides(case), phys, num, _inlets(case, components), frictions)
     geom = build_geometry(case, grid)

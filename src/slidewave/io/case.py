@@ -461,6 +461,16 @@ class NoSlip(_Model):
     type: Literal["no_slip"] = Field(description="no_slip")
     mu_wall: float | None = Field(None, ge=0, description="Coulomb wall friction coefficient >= 0 (thesis II.3): "
                                                         "shear stress = mu_wall x pressure; omitted: no slip")
+    wall_law: Literal["coulomb", "face_viscosity"] | None = Field(
+        None, description="how mu_wall acts: coulomb (default; shear stress = mu_wall x pressure) or face_viscosity "
+                          "(the thesis' finite-volume form: the wall face's viscosity from mu_wall, truncated to the "
+                          "material's [nu_min, nu_max]); needs mu_wall")
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.wall_law is not None and self.mu_wall is None:
+            raise _invalid("wall_law needs mu_wall", self.wall_law, "set mu_wall too, or leave wall_law out", "wall_law")
+        return self
 
 
 class FreeSlip(_Model):

@@ -124,7 +124,7 @@ class Model:
                  inlets: tuple[Inlet, ...] = (), frictions: tuple = ()):
         self.grid, self.sides, self.phys, self.num = grid, sides, physics, numerics
         self.inlets = inlets
-        self.frictions = tuple(frictions)  # (axis, side 0/1, mu_wall) of "friction" walls
+        self.frictions = tuple(frictions)  # (axis, side 0/1, mu_wall, law) of "friction" walls
         self.ncomp = len(physics.rho)
         self.psolve = PressureSolver(grid, sides, numerics.tol, numerics.max_iter,
                                      precond_dtype=numerics.preconditioner)
@@ -359,13 +359,13 @@ class Model:
             # open volumes: eta x open fraction scales the cell and edge dissipation volumes
             eta_solve = jnp.where(geom.open_frac > 0, eta, 0.0)
             embedded = self.embedded_wall_drag(eta, geom)
-        drag = self.wall_drag(u, s.p, self.density(alpha)) if self.frictions else None
+        drag = self.wall_drag(u, s.p, alpha) if self.frictions else None
         drag = _add_drag(drag, embedded)
         u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_star,
                                           atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac,
                                           shear_inv=geom.shear_inv)
         if self.frictions:  # one Picard pass: friction from the new sliding speed (O(dt^2) lag)
-            drag = _add_drag(self.wall_drag(u_visc, s.p, self.density(alpha)), embedded)
+            drag = _add_drag(self.wall_drag(u_visc, s.p, alpha), embedded)
             u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_visc,
                                               atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac,
                                               shear_inv=geom.shear_inv)
@@ -382,16 +382,28 @@ class Model:
             out.append(geom.wall_coef[d] * num / jnp.maximum(den, 0.5))
         return tuple(out)
 
-    def wall_drag(self, u, p, rho, u_reg: float = 1e-4):
+    def wall_drag(self, u, p, alpha, u_reg: float = 1e-4):
         """Implicit Coulomb friction on friction walls (thesis II.3), per axis on faces (kg/s).
 
-        The shear stress on the wall is mu_wall times the wall pressure (the wall-adjacent cell's
-        pressure extrapolated hydrostatically over the half cell), against the sliding direction: tau = -mu_wall p u / max(|u|, u_reg). Lagged in |u| and p,
-        implicit in u, it enters the viscous system as a diagonal term k = mu_wall p A / |u|.
+        The shear stress on the wall is mu_wall times the wall pressure p_w (the wall-adjacent
+        cell's pressure extrapolated hydrostatically over the half cell), against the sliding
+        direction. Lagged in |u| and p, implicit in u, it enters the viscous system as a diagonal
+        term k = tau A / |u| on the wall-adjacent tangential faces (u: their speed, m/s), by law:
+
+        - ``coulomb``: tau = mu_wall p_w u / max(|u|, u_reg), u_reg in m/s.
+        - ``face_viscosity``: the wall face's viscosity as the thesis' finite-volume code forms
+          it: each component's viscosity model with mu_wall as its friction coefficient,
+          truncated to its [nu_min, nu_max], mixed by volume fraction (I.37); Newtonian
+          components keep their mu. tau = eta_w u / (dx/2), the wall shear of a no-slip face
+          with ||D|| = |u| / dx. Where the truncation does not bind this is ``coulomb``; at
+          nu_min it adds 2 rho nu_min / dx per unit speed, which grows as the grid is refined.
         """
         g, nd = self.grid, self.grid.ndim
+        rho = self.density(alpha)
+        frac = jnp.clip(self.full_fractions(alpha), 0.0, 1.0)
+        models = self.phys.viscosity_models or (None,) * self.ncomp
         drag = [jnp.zeros(g.face_shape(d)) for d in range(nd)]
-        for e, side, mu in self.frictions:
+        for e, side, mu, law in self.frictions:
             idx = 0 if side == 0 else -1
             lay = st.sl(nd, e, slice(0, 1) if side == 0 else slice(-1, None))
             # + rho g h/2 towards a floor (side 0 with gravity pointing at it), - towards a ceiling
@@ -404,7 +416,20 @@ class Model:
                 area = jnp.asarray(_volume(g, (d,)) / g.dx[e])
                 area = area[st.sl(nd, e, slice(0, 1))] if area.shape[e] > 1 else area
                 u_layer = u[d][st.sl(nd, e, slice(0, 1) if side == 0 else slice(-1, None))]
-                k = mu * p_face * area / jnp.maximum(jnp.abs(u_layer), u_reg)
+                if law == "face_viscosity":
+                    speed = jnp.maximum(jnp.abs(u_layer), 1e-300)
+                    eta_w = 0.0
+                    for c, (mu_c, model) in enumerate(zip(self.phys.mu, models)):
+                        a_c = st.avg(st.edge_pad(frac[c][lay], d), d)
+                        if model is None or getattr(model, "is_newtonian", False):
+                            eta_w = eta_w + a_c * mu_c
+                            continue
+                        rho_c = self.phys.rho[c]
+                        nu_c = jnp.clip(mu * p_face * g.dx[e] / (2.0 * rho_c * speed), model.nu_min, model.nu_max)
+                        eta_w = eta_w + a_c * rho_c * nu_c
+                    k = eta_w * area * 2.0 / g.dx[e]
+                else:
+                    k = mu * p_face * area / jnp.maximum(jnp.abs(u_layer), u_reg)
                 drag[d] = drag[d].at[st.sl(nd, e, idx)].add(jnp.squeeze(k, axis=e))
         return tuple(drag)
 
