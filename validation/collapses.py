@@ -571,9 +571,22 @@ def thesis_mode():
         ch, d, ff = pair_rows(sec, a, b, 0.1)
         sec.claims.append(Claim(f"{label}: steps with viscous CFL 1 / default", f"{b.s['steps']} / {a.s['steps']} = {b.s['steps'] / a.s['steps']:.1f}; "
                                 f"wall {b.s['wall_time_s']:.0f} / {a.s['wall_time_s']:.0f} s", "report (thesis dt ~ 1e-6-3e-6 s)", None))
+        x, z_a, dz = where_largest(profile(b), profile(a))
         sec.claims.append(Claim(f"{label}: final pile difference (max dz/h0)", f"{pct(d[0])} (runout {pct(ch)}; "
-                                f"{pct(ff)} where both piles are >= 1.5 cells thick)",
+                                f"{pct(ff)} where both piles are >= 1.5 cells thick; the largest at x = {x:.3f} m, z_s "
+                                f"{1000 * z_a:.1f} mm by default, {1000 * (z_a + dz):.1f} mm with viscous CFL 1)",
                                 "< 1 %", d[0] < 0.01))
+    # is the default's difference a time-step error that shrinks with dt? C4 at CFL 0.05 in between
+    a, b = pairs[0][1], pairs[0][2]
+    mid = c4_run(G("thesis_c4"), "cfl0.05" + t, end + ["time.cfl=0.05"])
+    pb = profile(b)
+    dz = [shape_difference(profile(r), pb, 0.1)[0] for r in (a, mid)]
+    ff = [film_free_difference(profile(r), pb, 0.1, film(b)) for r in (a, mid)]
+    sec.claims.append(Claim("C4: CFL 0.5 / CFL 0.05 against viscous CFL 1",
+                            f"mean dt {a.s['dt']['mean']:.3g} / {mid.s['dt']['mean']:.3g} / {b.s['dt']['mean']:.3g} s; runout "
+                            f"{f3(a.probe['runout'])} / {f3(mid.probe['runout'])} / {f3(b.probe['runout'])} m; max dz/h0 against the "
+                            f"viscous-CFL-1 pile {pct(dz[0])} / {pct(dz[1])} ({pct(ff[0])} / {pct(ff[1])} where both are >= 1.5 cells thick)",
+                            "report (does the difference shrink as dt does?)", None))
     plot_profiles("thesis_mode", [(r.name, profile(r), {}) for _, a, b in pairs for r in (a, b)], "viscous CFL 1 vs default")
     return sec
 
@@ -610,6 +623,70 @@ def smooth_base():
     plot_profiles("smooth_base", [("mu_wall 0.317", profile(a), {}), ("no-slip", profile(b), {})], "C4: base friction")
     return sec
 
+
+
+DP_MU1 = 'materials.sand.viscosity={model="drucker_prager", mu=0.595, nu_min=1e-4, nu_max=1.0}'
+NO_SLIP_BASE = 'boundaries.y_lo={type="no_slip"}'
+FACE_VISC_BASE = 'boundaries.y_lo={type="no_slip", mu_wall=0.317, wall_law="face_viscosity"}'
+
+
+def thick_end(p, h):
+    """Largest x (m) where the pile's surface z_s is at least h (m) high."""
+    i = np.flatnonzero(np.nan_to_num(p["z_surface"]) >= h)
+    return float(p["x"][i.max()]) if i.size else float("nan")
+
+
+def friction_models():
+    """Fig. II.21a: mu(I) or a constant friction mu1 in the bulk, on a rough (no-slip) or a
+    smooth (mu_wall) base, the smooth base with either wall law, at the thesis resolution."""
+    sec = Section("Bulk and base friction, C4 (Fig. II.21a)", ["run"] + RUN_COLS + ["bulk", "base", "runout m", "height m",
+                                                                                   "x where h >= 1 cm", "runout at 0.4 s / final", "settled at s"])
+    cells = G("timing_c4")
+    runs = {("mu(I)", "no-slip"): c4_run(cells, "noslip", [NO_SLIP_BASE]),
+            ("mu(I)", "mu_wall, coulomb"): c4_run(cells),
+            ("mu(I)", "mu_wall, face_viscosity"): c4_run(cells, "facevisc", [FACE_VISC_BASE]),
+            ("mu1", "no-slip"): c4_run(cells, "DPmu1_noslip", [DP_MU1, NO_SLIP_BASE]),
+            ("mu1", "mu_wall, coulomb"): c4_run(cells, "DPmu1", [DP_MU1]),
+            ("mu1", "mu_wall, face_viscosity"): c4_run(cells, "DPmu1_facevisc", [DP_MU1, FACE_VISC_BASE])}
+    for (bulk, base), r in runs.items():
+        d = series(r, "runout")
+        sec.rows.append([r.name] + r.cols() + [bulk, base, f3(r.probe["runout"]), f3(r.probe["height"]), f3(thick_end(profile(r), 0.01)),
+                                               f"{np.interp(0.4, d[:, 0], d[:, 1]) / d[-1, 1]:.3f}", f"{settle_time(r):.3f}"])
+    sec.notes.append("bulk mu(I): the example's mu(I) (mu1 0.595, mu2 0.895); mu1: Drucker-Prager with the constant mu = mu1 = 0.595. "
+                     "The wall laws (boundaries.*.wall_law): `coulomb`, the shear stress mu_wall p_w at any sliding speed; "
+                     "`face_viscosity`, the thesis' finite-volume form, the wall face's kinematic viscosity mu_wall p_w / (2 rho ||D||) "
+                     "truncated to the slide's [nu_min, nu_max] = [1e-4, 1] m2/s. At nu_min the wall shear is at least "
+                     "2 rho nu_min u / dz (160 Pa per m/s at dz = 1.79 mm), which outweighs mu_wall p_w where the slide is fast "
+                     "and thin, e.g. 44 Pa under 1 cm of sand.")
+    ro = {k: r.probe["runout"] for k, r in runs.items()}
+    mi, c = ("mu(I)", "mu1"), ("no-slip", "mu_wall, coulomb", "mu_wall, face_viscosity")
+    order = (ro[mi[0], c[0]] < ro[mi[1], c[0]] and all(ro[b, w] > ro[b, c[0]] for b in mi for w in c[1:])
+             and all(ro[mi[1], w] > ro[mi[0], w] for w in c[1:]))
+    sec.claims.append(Claim("Fig. II.21a order: mu(I) runs out less than mu1, a smooth base further than a rough one",
+                            ", ".join(f"{b} {w} {f3(ro[b, w])}" for b in mi for w in c) + " m",
+                            "mu(I) rough < mu1 rough; smooth > rough for both bulk laws and both wall laws", order))
+    for w in c[1:]:
+        dev = rel(ro[mi[0], w], ro[mi[1], c[0]])
+        sec.claims.append(Claim(f"mu(I) on the smooth base ({w.split(', ')[1]}) vs mu1 on the rough base", f"{pct(dev)}",
+                                "< 2 % (sec. II.3.3: mu(I)'s extra friction 'compensates for the reduced basal friction quite exactly')",
+                                abs(dev) < 0.02))
+    ends = {k: thick_end(profile(r), 0.01) for k, r in runs.items()}
+    sec.claims.append(Claim("where the pile is >= 1 cm thick: mu(I) on the smooth base vs mu1 on the rough base",
+                            " / ".join(f"{f3(ends[mi[0], w])}" for w in c[1:]) + f" vs {f3(ends[mi[1], c[0]])} m ("
+                            + " / ".join(pct(rel(ends[mi[0], w], ends[mi[1], c[0]])) for w in c[1:]) + "; coulomb / face_viscosity)",
+                            "report (the bases differ mostly in a sliding tail thinner than 1 cm, see the plot)", None))
+    # the face-viscosity law's floor scales with 1/dz: its runout keeps changing as the grid is refined
+    grid_runs = [c4_run(g, "facevisc", [FACE_VISC_BASE]) for g in G("grid_c4")[:2]] + [runs["mu(I)", c[2]]]
+    base_runs = [c4_run(g) for g in G("grid_c4")[:2]] + [runs["mu(I)", c[1]]]
+    sec.claims.append(Claim("runout on the three C4 grids, face_viscosity vs coulomb",
+                            " / ".join(f3(r.probe["runout"]) for r in grid_runs) + " m vs " + " / ".join(f3(r.probe["runout"]) for r in base_runs)
+                            + f" m (change between the two finest: {pct(rel(grid_runs[2].probe['runout'], grid_runs[1].probe['runout']))} vs "
+                            f"{pct(rel(base_runs[2].probe['runout'], base_runs[1].probe['runout']))})",
+                            "report (a wall law with a 1/dz floor does not converge with the grid)", None))
+    plot_profiles("friction_models", [(f"{b}, {w}", profile(runs[b, w]), {"ls": ls, "color": col})
+                                      for b, col in zip(mi, ("tab:blue", "tab:red"))
+                                      for w, ls in zip(c, ("-", "--", ":"))], "C4: bulk and base friction")
+    return sec
 
 def c4_timing():
     sec = Section("Run time and end of the collapse", ["run"] + RUN_COLS + ["compile s", "step s", "mean dt s", "ms / step", "settled at s"])
@@ -767,7 +844,7 @@ def reproducibility():
 
 
 EXPERIMENTS = {f.__name__: f for f in (criteria_a05, criteria_a2, criteria_ring, shape_measures, dissipation, shear_bands, grid_c4, grid_a05,
-                                      timestep, thesis_mode, nu_max, smooth_base, c4_timing, c4_pressure,
+                                      timestep, thesis_mode, nu_max, smooth_base, friction_models, c4_timing, c4_pressure,
                                       runout_scaling, reproducibility)}
 
 
