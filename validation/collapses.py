@@ -718,6 +718,17 @@ def c4_timing():
                             f"{t_end:.3f} s (peak {peak:.3g} J/m at {t_peak:.3f} s; {100 * at[0.4]:.1f} % of it left at 0.4 s, "
                             f"{100 * at[0.5]:.1f} % at 0.5 s; runout of this run vs the one above: {100 * same:.2g} % apart)",
                             "report (a second measure of 'the collapse takes about 0.4 s')", None))
+    # the same measure on the rough base and with the thesis' wall law: is the late end the smooth base's?
+    ends = {"mu_wall, coulomb": (t_end, at[0.4])}
+    for base, tag_, ov in (("no-slip", "noslip_energy", NO_SLIP_BASE), ("mu_wall, face_viscosity", "facevisc_energy", FACE_VISC_BASE)):
+        r = c4_run(G("timing_c4"), tag_, [ov, with_probe("c4", {"name": "sand_energy", "type": "integral", "component": "sand",
+                                                                 "quantity": "kinetic_energy"})])
+        e = series(r, "sand_energy")
+        pk, _, te = energy_end(e)
+        ends[base] = (te, float(np.interp(0.4, e[:, 0], e[:, 1])) / pk)
+    sec.claims.append(Claim("C4: slide kinetic energy below 1 % of its peak, by base",
+                            "; ".join(f"{b} {te:.3f} s ({100 * left:.1f} % left at 0.4 s)" for b, (te, left) in ends.items()),
+                            "report (which base ends the collapse by about 0.4 s?)", None))
     # does the air's motion keep the toe creeping? the same grid with 100x more viscous air
     base_mid, air = c4_run(G("grid_c4")[1]), c4_run(G("grid_c4")[1], "air100", ['materials.air.viscosity={model="newtonian", nu=1.48e-3}'])
     sec.claims.append(Claim(f"C4 {base_mid.s['cells'][0]}x{base_mid.s['cells'][1]}: air nu 1.48e-5 vs 1.48e-3 m2/s",
