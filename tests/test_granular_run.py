@@ -62,6 +62,7 @@ C4_COARSE = ["domain.cells=[48,20]", "time.end=0.5", "output.every=0.5"]
 C4_VARIANTS = {
     "smooth base": [],  # the example as shipped: mu_wall = 0.317 on the base
     "no-slip base": ['boundaries.y_lo={type="no_slip"}'],
+    "face_viscosity base": ['boundaries.y_lo={type="no_slip", mu_wall=0.317, wall_law="face_viscosity"}'],
     "nu_max 0.01": ['materials.sand.viscosity={model="mu_I", mu1=0.595, mu2=0.895, I0=0.25, d=1e-3, '
                     'rho_s=1430.0, nu_min=1e-4, nu_max=0.01}'],
 }
@@ -70,7 +71,9 @@ C4_VARIANTS = {
 def test_c4_smooth_base_and_nu_max_coarse(tmp_path):
     """C4 at 48x20 for 0.5 s, the coarse version of two validation claims (validation/collapses.py
     runs them at 96x40): the smooth base (mu_wall = 0.317, sec. II.3.3, Fig. II.21) lets the pile
-    run out further than a no-slip base (measured +6 % here, +12 % at 96x40; asserted > 3 %), and
+    run out further than a no-slip base (measured +6 % here, +12 % at 96x40; asserted > 3 %), with
+    either wall law (face_viscosity +9 % here: at dz = 10 mm its nu_max cap lets the static pile
+    creep on the base faster than the Coulomb law's u_reg does; at 288x112 it is +13 %), and
     a viscosity ceiling nu_max = 0.01 m^2/s instead of 1 turns the pile visco-plastic (Fig. II.16):
     it creeps on to the end wall (0.5 m) and ends flatter (asserted: 0.1 m further, 20 % lower)."""
     s = {}
@@ -82,6 +85,7 @@ def test_c4_smooth_base_and_nu_max_coarse(tmp_path):
     run = {k: (v["probes"]["runout"], v["probes"]["height"]) for k, v in s.items()}
     print("C4 48x20, 0.5 s (runout m, height m):", run)
     assert run["smooth base"][0] > 1.03 * run["no-slip base"][0]
+    assert run["face_viscosity base"][0] > 1.03 * run["no-slip base"][0]
     assert run["nu_max 0.01"][0] > run["smooth base"][0] + 0.1
     assert run["nu_max 0.01"][1] < 0.8 * run["smooth base"][1]
 
