@@ -72,8 +72,9 @@ def test_c4_smooth_base_and_nu_max_coarse(tmp_path):
     """C4 at 48x20 for 0.5 s, the coarse version of two validation claims (validation/collapses.py
     runs them at 96x40): the smooth base (mu_wall = 0.317, sec. II.3.3, Fig. II.21) lets the pile
     run out further than a no-slip base (measured +6 % here, +12 % at 96x40; asserted > 3 %), with
-    either wall law (face_viscosity +9 % here: at dz = 10 mm its nu_max cap lets the static pile
-    creep on the base faster than the Coulomb law's u_reg does; at 288x112 it is +13 %), and
+    either wall law (face_viscosity +9 % here, where its nu_min floor does not bind yet: mixing
+    the wall viscosity by volume fraction (I.37) scales the friction of a partly filled toe cell
+    by its sand fraction, which mu_wall x pressure does not; +13 % at 288x112), and
     a viscosity ceiling nu_max = 0.01 m^2/s instead of 1 turns the pile visco-plastic (Fig. II.16):
     it creeps on to the end wall (0.5 m) and ends flatter (asserted: 0.1 m further, 20 % lower)."""
     s = {}
