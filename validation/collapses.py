@@ -655,7 +655,8 @@ def friction_models():
     sec.notes.append("bulk mu(I): the example's mu(I) (mu1 0.595, mu2 0.895); mu1: Drucker-Prager with the constant mu = mu1 = 0.595. "
                      "The wall laws (boundaries.*.wall_law): `coulomb`, the shear stress mu_wall p_w at any sliding speed; "
                      "`face_viscosity`, the thesis' finite-volume form, the wall face's kinematic viscosity mu_wall p_w / (2 rho ||D||) "
-                     "truncated to the slide's [nu_min, nu_max] = [1e-4, 1] m2/s. At nu_min the wall shear is at least "
+                     "truncated to the slide's [nu_min, nu_max] = [1e-4, 1] m2/s and mixed by volume fraction like the bulk viscosity (I.37), "
+                     "so a partly filled wall cell slides on its sand fraction of mu_wall p_w. At nu_min the wall shear is at least "
                      "2 rho nu_min u / dz (160 Pa per m/s at dz = 1.79 mm), which outweighs mu_wall p_w where the slide is fast "
                      "and thin, e.g. 44 Pa under 1 cm of sand.")
     ro = {k: r.probe["runout"] for k, r in runs.items()}
