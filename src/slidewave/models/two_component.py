@@ -395,8 +395,11 @@ class Model:
           it: each component's viscosity model with mu_wall as its friction coefficient,
           truncated to its [nu_min, nu_max], mixed by volume fraction (I.37); Newtonian
           components keep their mu. tau = eta_w u / (dx/2), the wall shear of a no-slip face
-          with ||D|| = |u| / dx. Where the truncation does not bind this is ``coulomb``; at
-          nu_min it adds 2 rho nu_min / dx per unit speed, which grows as the grid is refined.
+          with ||D|| = |u| / dx. In a wall cell full of one granular material, where the
+          truncation does not bind, this is ``coulomb``. A partly filled cell slides on its
+          material's fraction of mu_wall p_w; at nu_min the law adds 2 rho nu_min / dx per unit
+          speed, which grows as the grid is refined; below the speed where nu_max binds it is
+          linear in u (``coulomb``: below u_reg).
         """
         g, nd = self.grid, self.grid.ndim
         rho = self.density(alpha)
