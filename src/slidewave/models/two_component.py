@@ -109,6 +109,9 @@ class Numerics:
     preconditioner: str = "float32"  # precision of the multigrid V-cycles (the CGs are float64)
 
 
+FRICTION_PREDICTOR_TOL = 1e-7  # relative residual of the friction walls' predictor solve
+
+
 def _add_drag(a, b):
     if a is None:
         return b
@@ -361,9 +364,13 @@ class Model:
             embedded = self.embedded_wall_drag(eta, geom)
         drag = self.wall_drag(u, s.p, alpha) if self.frictions else None
         drag = _add_drag(drag, embedded)
+        # with friction walls this solve only predicts the sliding speed for the Picard pass below,
+        # which solves to the full tolerance: 1e-7 instead of 1e-9 here takes 7 CG iterations
+        # instead of 10 (C4 288x112) and moves the result by ~4e-10 relative (1e-5: 4, 4e-8)
+        tol = max(self.num.viscous_tol, FRICTION_PREDICTOR_TOL) if self.frictions else None
         u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_star,
                                           atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac,
-                                          shear_inv=geom.shear_inv)
+                                          shear_inv=geom.shear_inv, tol=tol)
         if self.frictions:  # one Picard pass: friction from the new sliding speed (O(dt^2) lag)
             drag = _add_drag(self.wall_drag(u_visc, s.p, alpha), embedded)
             u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_visc,

@@ -336,12 +336,13 @@ class ViscousSolver:
         return dt * lap * jnp.max(jnp.asarray([jnp.max(e / r) for e, r in zip(eta_f, rho_face)]))
 
     def solve(self, rho_face: tuple, eta, dt, mask: tuple, rhs: tuple, u_fixed: tuple, x0: tuple, atol=0.0,
-              drag=None, vol_frac=None, shear_inv: tuple = ()):
+              drag=None, vol_frac=None, shear_inv: tuple = (), tol=None):
         """Solve A u = rhs on the unknown faces, u = u_fixed on the fixed ones.
 
-        rhs is the integrated right-hand side (N: rho V u*/dt + body forces V).
-        Returns (u, SolveInfo).
+        rhs is the integrated right-hand side (N: rho V u*/dt + body forces V); ``tol`` (relative
+        residual) overrides the solver's own for this solve. Returns (u, SolveInfo).
         """
+        tol = self.tol if tol is None else tol
         op = self.op
         g, nd = self.grid, self.grid.ndim
         M0, Kc0 = self._fine_terms(rho_face, eta, dt, drag, vol_frac)
@@ -362,11 +363,11 @@ class ViscousSolver:
             # a float32 cycle runs on coefficients scaled by the largest diagonal
             s = jnp.max(jnp.stack([jnp.max(x) for x in lv[0].diag]))
             precond = preconditioner(self.ops, op.apply, lv, zeros, self.precond_dtype, _scaled, s)
-            return pcg(apply, b, x0, precond, self.tol, self.max_iter, atol=atol)
+            return pcg(apply, b, x0, precond, tol, self.max_iter, atol=atol)
 
         def mass_jacobi(_):
             inv = tuple(jnp.where(m > 0, 1.0 / jnp.where(m > 0, mm, 1.0), 1.0) for m, mm in zip(mask, op.fold(M0)))
-            return pcg(apply, b, x0, lambda r: tuple(i * x for i, x in zip(inv, r)), self.tol, self.max_iter, atol=atol)
+            return pcg(apply, b, x0, lambda r: tuple(i * x for i, x in zip(inv, r)), tol, self.max_iter, atol=atol)
 
         # where the viscous part is a small correction to the mass matrix (water and air at
         # convective time steps) CG with the mass diagonal converges in a few iterations and
