@@ -624,7 +624,6 @@ def smooth_base():
     return sec
 
 
-
 DP_MU1 = 'materials.sand.viscosity={model="drucker_prager", mu=0.595, nu_min=1e-4, nu_max=1.0}'
 NO_SLIP_BASE = 'boundaries.y_lo={type="no_slip"}'
 FACE_VISC_BASE = 'boundaries.y_lo={type="no_slip", mu_wall=0.317, wall_law="face_viscosity"}'
@@ -688,6 +687,7 @@ def friction_models():
                                       for b, col in zip(mi, ("tab:blue", "tab:red"))
                                       for w, ls in zip(c, ("-", "--", ":"))], "C4: bulk and base friction")
     return sec
+
 
 def c4_timing():
     sec = Section("Run time and end of the collapse", ["run"] + RUN_COLS + ["compile s", "step s", "mean dt s", "ms / step", "settled at s"])
