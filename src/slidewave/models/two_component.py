@@ -410,8 +410,9 @@ class Model:
         """
         g, nd = self.grid, self.grid.ndim
         rho = self.density(alpha)
-        frac = jnp.clip(self.full_fractions(alpha), 0.0, 1.0)
-        models = self.phys.viscosity_models or (None,) * self.ncomp
+        if any(f[3] == "face_viscosity" for f in self.frictions):
+            frac = jnp.clip(self.full_fractions(alpha), 0.0, 1.0)
+            models = self.phys.viscosity_models or (None,) * self.ncomp
         drag = [jnp.zeros(g.face_shape(d)) for d in range(nd)]
         for e, side, mu, law in self.frictions:
             idx = 0 if side == 0 else -1
