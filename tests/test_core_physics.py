@@ -210,48 +210,42 @@ def test_inlet_delivers_its_volume():
     assert abs(v[1] - 0.5 * 0.1 * 0.1) / (0.5 * 0.1 * 0.1) < 1e-9
 
 
+def _sliding_layer_case(slide_viscosity, floor, T):
+    """A 0.25 m layer of "slide" (density 1430) under air, sliding at 1 m/s in a periodic channel
+    (8x16 cells on 0.25 x 0.5 m: dz = H / 8) on the floor boundary ``floor``; dt = 5 ms."""
+    return make_case(
+        materials={"air": {"density": 1.0, "viscosity": {"model": "newtonian", "nu": 1.48e-5}},
+                   "slide": {"density": 1430.0, "viscosity": slide_viscosity}},
+        domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [0.25, 0.5], "cells": [8, 16]},
+        initial={"background": "air", "regions": [{"component": "slide", "shape": "below", "level": 0.25,
+                                                   "velocity": [1.0, 0.0]}]},
+        boundaries={"x_lo": {"type": "periodic"}, "x_hi": {"type": "periodic"}, "y_lo": floor, "y_hi": {"type": "open"}},
+        time={"end": T, "dt_max": 0.005, "dt_init": 0.005, "cfl": 0.5})
+
+
+def _layer_speed(case, s):
+    """The slide's mean x velocity (m/s); BASE's unused water comes first among the fractions."""
+    a = np.asarray(s.alpha[case.component_names.index("slide") - 1])
+    u = np.asarray(s.u[0])[:-1]
+    return (a * u).sum() / a.sum()
+
+
 def test_wall_friction_decelerates_a_plug_at_mu_g():
     """A nu = 1 m^2/s layer sliding on a friction floor (mu_wall = 0.317, thesis II.3) in a
     periodic channel: its mean velocity falls at mu_wall g (shear stress = mu_wall x pressure)."""
     mu, T = 0.317, 0.2
-    case = make_case(
-        materials={"air": {"density": 1.0, "viscosity": {"model": "newtonian", "nu": 1.48e-5}},
-                   "slide": {"density": 1430.0, "viscosity": {"model": "newtonian", "nu": 1.0}}},
-        domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [0.25, 0.5], "cells": [8, 16]},
-        initial={"background": "air", "regions": [{"component": "slide", "shape": "below", "level": 0.25,
-                                                   "velocity": [1.0, 0.0]}]},
-        boundaries={"x_lo": {"type": "periodic"}, "x_hi": {"type": "periodic"},
-                    "y_lo": {"type": "no_slip", "mu_wall": mu}, "y_hi": {"type": "open"}},
-        time={"end": T, "dt_max": 0.005, "dt_init": 0.005, "cfl": 0.5})
+    case = _sliding_layer_case({"model": "newtonian", "nu": 1.0}, {"type": "no_slip", "mu_wall": mu}, T)
     model, geom, s, infos = simulate(case)
-    a = np.asarray(s.alpha[case.component_names.index("slide") - 1])  # BASE's unused water comes first
-    u = np.asarray(s.u[0])[:-1]
-    U = (a * u).sum() / a.sum()
+    U = _layer_speed(case, s)
     expected = 1.0 - mu * G * T
     assert abs(U - expected) / expected < 0.01
 
 
-
 def _granular_plug_case(law, nu_min, T):
-    """A 0.25 m granular layer (DP, mu = 0.5, nu_max = 100: a plug, as its shear stays below
-    half its strength) sliding at 1 m/s in a periodic channel on a friction floor mu_wall = 0.05
-    with the given wall law; dz = H / 8, dt = 5 ms."""
+    """A granular layer (DP, mu = 0.5, nu_max = 100: a plug, as its shear stays below half its
+    strength) on a friction floor mu_wall = 0.05 with the given wall law."""
     visc = {"model": "drucker_prager", "mu": 0.5, "nu_min": nu_min, "nu_max": 100.0}
-    return make_case(
-        materials={"air": {"density": 1.0, "viscosity": {"model": "newtonian", "nu": 1.48e-5}},
-                   "slide": {"density": 1430.0, "viscosity": visc}},
-        domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [0.25, 0.5], "cells": [8, 16]},
-        initial={"background": "air", "regions": [{"component": "slide", "shape": "below", "level": 0.25,
-                                                   "velocity": [1.0, 0.0]}]},
-        boundaries={"x_lo": {"type": "periodic"}, "x_hi": {"type": "periodic"},
-                    "y_lo": {"type": "no_slip", "mu_wall": 0.05, "wall_law": law}, "y_hi": {"type": "open"}},
-        time={"end": T, "dt_max": 0.005, "dt_init": 0.005, "cfl": 0.5})
-
-
-def _plug_speed(case, s):
-    a = np.asarray(s.alpha[case.component_names.index("slide") - 1])
-    u = np.asarray(s.u[0])[:-1]
-    return (a * u).sum() / a.sum()
+    return _sliding_layer_case(visc, {"type": "no_slip", "mu_wall": 0.05, "wall_law": law}, T)
 
 
 def test_face_viscosity_wall_law_is_coulomb_until_nu_min_binds():
@@ -265,7 +259,7 @@ def test_face_viscosity_wall_law_is_coulomb_until_nu_min_binds():
     nu_min too and lag the plug)."""
     T, H, dz, mu, rho = 0.2, 0.25, 0.5 / 16, 0.05, 1430.0
     cases = [_granular_plug_case(law, 1e-6, T) for law in ("coulomb", "face_viscosity")]
-    coulomb, face = (_plug_speed(c, simulate(c)[2]) for c in cases)
+    coulomb, face = (_layer_speed(c, simulate(c)[2]) for c in cases)
     assert abs(coulomb - (1.0 - mu * G * T)) / (1.0 - mu * G * T) < 0.01
     assert abs(face - coulomb) < 1e-6
     case = _granular_plug_case("face_viscosity", 0.01, T)
@@ -280,7 +274,8 @@ def test_face_viscosity_wall_law_is_coulomb_until_nu_min_binds():
         errs.append(abs(momentum(s) - momentum(new) - float(new.t - s.t) * shear) / (momentum(s) - momentum(new)))
         s = new
     assert len(errs) == 40 and max(errs) < 1e-9, max(errs)
-    assert abs(_plug_speed(case, s) - np.exp(-2 * 0.01 * T / (dz * H))) < 0.02
+    assert abs(_layer_speed(case, s) - np.exp(-2 * 0.01 * T / (dz * H))) < 0.02
+
 
 def _embedded_channel(cells, hi_y, solids):
     """Channel periodic in x, nu = 1, body force 1e-3 m/s^2 along x, steady after 60 steps."""
