@@ -531,7 +531,7 @@ def grid_a05():
 
 def pair_rows(sec, a, b, h0):
     """Rows for two runs A (reference) and B of the same case; returns (runout change, shape diff,
-    max dz/h0 where both piles are >= 1.5 cells thick)."""
+    max dz/h0 where both piles are >= 1.5 cells thick, A's profile, B's profile)."""
     pa, pb = profile(a), profile(b)
     d = shape_difference(pb, pa, h0)
     for r in (a, b):
@@ -539,7 +539,7 @@ def pair_rows(sec, a, b, h0):
                          f3(r.s["cfl"]["max"]), f3(r.s["viscous_cfl"]["max"])])
     sec.rows.append(["second / first", "", "", f"×{b.s['steps'] / a.s['steps']:.2f}", f"×{b.s['wall_time_s'] / a.s['wall_time_s']:.2f}",
                      f"change {pct(rel(b.probe['runout'], a.probe['runout']))}", f"dz/h0 {pct(d[0])}, L1(h) {pct(d[1])}", "", "", ""])
-    return rel(b.probe["runout"], a.probe["runout"]), d, film_free_difference(pb, pa, h0, film(a))
+    return rel(b.probe["runout"], a.probe["runout"]), d, film_free_difference(pb, pa, h0, film(a)), pa, pb
 
 
 PAIR_COLS = RUN_COLS + ["runout m", "height m", "mean dt s", "max CFL", "max viscous CFL"]
@@ -553,7 +553,7 @@ def timestep():
     pairs = [("C4", c4_run(G("coarse_c4")), c4_run(G("coarse_c4"), "cfl0.05", ["time.cfl=0.05"]), 0.1),
              ("a05 DP", crit_run("a05", G("coarse_a05")), crit_run("a05", G("coarse_a05"), "DP", ["time.cfl=0.05"], "_cfl0.05"), 0.1)]
     for label, a, b, h0 in pairs:
-        ch, d, ff = pair_rows(sec, a, b, h0)
+        ch, d, ff, _, _ = pair_rows(sec, a, b, h0)
         sec.claims.append(Claim(f"{label}: runout change CFL 0.5 -> 0.05", f"{pct(ch)} (shape {pct(d[0])}; "
                                 f"{pct(ff)} where both are >= 1.5 cells thick)", "< 1 %", ch < 0.01))
     plot_profiles("timestep", [(r.name, profile(r), {}) for _, a, b, _ in pairs for r in (a, b)], "CFL 0.5 vs 0.05: final profiles")
@@ -567,11 +567,13 @@ def thesis_mode():
         sec.notes.append(f"--quick: C4 ends at t = {QUICK_C4_THESIS_END} s in both modes (viscous CFL 1 multiplies the steps).")
     pairs = [("C4", c4_run(G("thesis_c4"), "base" + t, end), c4_run(G("thesis_c4"), "vcfl1" + t, end + ["time.viscous_cfl=1"])),
              ("a05 DP", crit_run("a05", G("thesis_a05")), crit_run("a05", G("thesis_a05"), "DP", ["time.viscous_cfl=1"], "_vcfl1"))]
+    profiles = []
     for label, a, b in pairs:
-        ch, d, ff = pair_rows(sec, a, b, 0.1)
+        ch, d, ff, pa, pb = pair_rows(sec, a, b, 0.1)
+        profiles.append((pa, pb))
         sec.claims.append(Claim(f"{label}: steps with viscous CFL 1 / default", f"{b.s['steps']} / {a.s['steps']} = {b.s['steps'] / a.s['steps']:.1f}; "
                                 f"wall {b.s['wall_time_s']:.0f} / {a.s['wall_time_s']:.0f} s", "report (thesis dt ~ 1e-6-3e-6 s)", None))
-        x, z_a, dz = where_largest(profile(b), profile(a))
+        x, z_a, dz = where_largest(pb, pa)
         sec.claims.append(Claim(f"{label}: final pile difference (max dz/h0)", f"{pct(d[0])} (runout {pct(ch)}; "
                                 f"{pct(ff)} where both piles are >= 1.5 cells thick; the largest at x = {x:.3f} m, z_s "
                                 f"{1000 * z_a:.1f} mm by default, {1000 * (z_a + dz):.1f} mm with viscous CFL 1)",
@@ -579,15 +581,16 @@ def thesis_mode():
     # is the default's difference a time-step error that shrinks with dt? C4 at CFL 0.05 in between
     a, b = pairs[0][1], pairs[0][2]
     mid = c4_run(G("thesis_c4"), "cfl0.05" + t, end + ["time.cfl=0.05"])
-    pb = profile(b)
-    dz = [shape_difference(profile(r), pb, 0.1)[0] for r in (a, mid)]
-    ff = [film_free_difference(profile(r), pb, 0.1, film(b)) for r in (a, mid)]
+    (pa, pb), pm = profiles[0], profile(mid)
+    dz = [shape_difference(p, pb, 0.1)[0] for p in (pa, pm)]
+    ff = [film_free_difference(p, pb, 0.1, film(b)) for p in (pa, pm)]
     sec.claims.append(Claim("C4: CFL 0.5 / CFL 0.05 against viscous CFL 1",
                             f"mean dt {a.s['dt']['mean']:.3g} / {mid.s['dt']['mean']:.3g} / {b.s['dt']['mean']:.3g} s; runout "
                             f"{f3(a.probe['runout'])} / {f3(mid.probe['runout'])} / {f3(b.probe['runout'])} m; max dz/h0 against the "
                             f"viscous-CFL-1 pile {pct(dz[0])} / {pct(dz[1])} ({pct(ff[0])} / {pct(ff[1])} where both are >= 1.5 cells thick)",
                             "report (does the difference shrink as dt does?)", None))
-    plot_profiles("thesis_mode", [(r.name, profile(r), {}) for _, a, b in pairs for r in (a, b)], "viscous CFL 1 vs default")
+    plot_profiles("thesis_mode", [(r.name, p, {}) for (_, a, b), pp in zip(pairs, profiles) for r, p in zip((a, b), pp)],
+                  "viscous CFL 1 vs default")
     return sec
 
 
@@ -647,9 +650,11 @@ def friction_models():
             ("mu1", "no-slip"): c4_run(cells, "DPmu1_noslip", [DP_MU1, NO_SLIP_BASE]),
             ("mu1", "mu_wall, coulomb"): c4_run(cells, "DPmu1", [DP_MU1]),
             ("mu1", "mu_wall, face_viscosity"): c4_run(cells, "DPmu1_facevisc", [DP_MU1, FACE_VISC_BASE])}
+    prof = {k: profile(r) for k, r in runs.items()}
+    ends = {k: thick_end(p, 0.01) for k, p in prof.items()}
     for (bulk, base), r in runs.items():
         d = series(r, "runout")
-        sec.rows.append([r.name] + r.cols() + [bulk, base, f3(r.probe["runout"]), f3(r.probe["height"]), f3(thick_end(profile(r), 0.01)),
+        sec.rows.append([r.name] + r.cols() + [bulk, base, f3(r.probe["runout"]), f3(r.probe["height"]), f3(ends[bulk, base]),
                                                f"{np.interp(0.4, d[:, 0], d[:, 1]) / d[-1, 1]:.3f}", f"{settle_time(r):.3f}"])
     sec.notes.append("bulk mu(I): the example's mu(I) (mu1 0.595, mu2 0.895); mu1: Drucker-Prager with the constant mu = mu1 = 0.595. "
                      "The wall laws (boundaries.*.wall_law): `coulomb`, the shear stress mu_wall p_w at any sliding speed; "
@@ -670,7 +675,6 @@ def friction_models():
         sec.claims.append(Claim(f"mu(I) on the smooth base ({w.split(', ')[1]}) vs mu1 on the rough base", f"{pct(dev)}",
                                 "< 2 % (sec. II.3.3: mu(I)'s extra friction 'compensates for the reduced basal friction quite exactly')",
                                 abs(dev) < 0.02))
-    ends = {k: thick_end(profile(r), 0.01) for k, r in runs.items()}
     sec.claims.append(Claim("where the pile is >= 1 cm thick: mu(I) on the smooth base vs mu1 on the rough base",
                             " / ".join(f"{f3(ends[mi[0], w])}" for w in c[1:]) + f" vs {f3(ends[mi[1], c[0]])} m ("
                             + " / ".join(pct(rel(ends[mi[0], w], ends[mi[1], c[0]])) for w in c[1:]) + "; coulomb / face_viscosity)",
@@ -683,7 +687,7 @@ def friction_models():
                             + f" m (change between the two finest: {pct(rel(grid_runs[2].probe['runout'], grid_runs[1].probe['runout']))} vs "
                             f"{pct(rel(base_runs[2].probe['runout'], base_runs[1].probe['runout']))})",
                             "report (a wall law with a 1/dz floor does not converge with the grid)", None))
-    plot_profiles("friction_models", [(f"{b}, {w}", profile(runs[b, w]), {"ls": ls, "color": col})
+    plot_profiles("friction_models", [(f"{b}, {w}", prof[b, w], {"ls": ls, "color": col})
                                       for b, col in zip(mi, ("tab:blue", "tab:red"))
                                       for w, ls in zip(c, ("-", "--", ":"))], "C4: bulk and base friction")
     return sec
@@ -709,8 +713,8 @@ def c4_timing():
         ts = settle_time(r)
         sec.claims.append(Claim(f"{label}: runout within 1 mm of its final value after", f"{ts:.3f} s", f"{target} ({lo}-{hi} s)", lo <= ts <= hi))
     # a second measure of the end: the slide's kinetic energy (same case plus an energy probe)
-    ke = c4_run(G("timing_c4"), "energy", [with_probe("c4", {"name": "sand_energy", "type": "integral", "component": "sand",
-                                                              "quantity": "kinetic_energy"})])
+    energy = with_probe("c4", {"name": "sand_energy", "type": "integral", "component": "sand", "quantity": "kinetic_energy"})
+    ke = c4_run(G("timing_c4"), "energy", [energy])
     d = series(ke, "sand_energy")
     peak, t_peak, t_end = energy_end(d)
     at = {t: float(np.interp(t, d[:, 0], d[:, 1])) / peak for t in (0.4, 0.5)}
@@ -722,8 +726,7 @@ def c4_timing():
     # the same measure on the rough base and with the thesis' wall law: is the late end the smooth base's?
     ends = {"mu_wall, coulomb": (t_end, at[0.4])}
     for base, tag_, ov in (("no-slip", "noslip_energy", NO_SLIP_BASE), ("mu_wall, face_viscosity", "facevisc_energy", FACE_VISC_BASE)):
-        r = c4_run(G("timing_c4"), tag_, [ov, with_probe("c4", {"name": "sand_energy", "type": "integral", "component": "sand",
-                                                                 "quantity": "kinetic_energy"})])
+        r = c4_run(G("timing_c4"), tag_, [ov, energy])
         e = series(r, "sand_energy")
         pk, _, te = energy_end(e)
         ends[base] = (te, float(np.interp(0.4, e[:, 0], e[:, 1])) / pk)
