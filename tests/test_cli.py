@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from slidewave import __version__
+from slidewave import __version__, examples_dir
 from slidewave.cli import app
 
 CASES = Path(__file__).parent / "cases"
@@ -23,6 +23,17 @@ def test_check_valid_case():
     r = runner.invoke(app, ["check", str(CASES / "dam_break.toml"), "--set", "domain.cells=[256,128]"])
     assert r.exit_code == 0, r.stderr
     assert "dam_break" in r.stdout and "256" in r.stdout
+    assert "friction_walls" not in r.stdout
+
+
+def test_check_names_the_friction_walls_and_their_law():
+    c4 = str(examples_dir() / "balmforth_kerswell.toml")
+    r = runner.invoke(app, ["check", c4])
+    assert r.exit_code == 0, r.stderr
+    assert "y_lo: mu_wall 0.317 (coulomb)" in r.stdout
+    r = runner.invoke(app, ["check", c4, "--set", 'boundaries.y_lo={type="no_slip", mu_wall=0.3, wall_law="face_viscosity"}'])
+    assert r.exit_code == 0, r.stderr
+    assert "y_lo: mu_wall 0.3 (face_viscosity)" in r.stdout
 
 
 @pytest.mark.parametrize("args, start", [

@@ -212,6 +212,11 @@ def describe_case(case) -> dict[str, Any]:
         "multigrid_levels": nlev,
         "coarsest_grid": list(coarse),
     }
+    friction = [f"{name}: mu_wall {b.mu_wall:g} ({b.wall_law or 'coulomb'})"
+                for name in (f"{SIDE_NAMES[d]}_{end}" for d in range(case.ndim) for end in ("lo", "hi"))
+                if (b := case.boundary(name)) is not None and getattr(b, "mu_wall", None) is not None]
+    if friction:
+        out["friction_walls"] = ", ".join(friction)
     if case.solids:  # cut cells cost a moment; only cases with solids need the check
         check_open_volume(case, build_geometry(case, grid), region_fills(case, grid))
     if int(np.prod(coarse)) > 512:
