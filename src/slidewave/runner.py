@@ -33,17 +33,27 @@ RUNAWAY_CFL = 10.0
 
 def _sides(case) -> tuple:
     nd = case.ndim
+    friction = {(d, k) for d, k, _, _ in _friction_walls(case)}
     out = []
     for d in range(nd):
         pair = []
-        for end in ("lo", "hi"):
+        for k, end in enumerate(("lo", "hi")):
             b = case.boundary(f"{SIDE_NAMES[d]}_{end}")
-            kind = b.type if b is not None else "no_slip"
-            if kind == "no_slip" and getattr(b, "mu_wall", None) is not None:
-                kind = "friction"
-            pair.append(kind)
+            pair.append("friction" if (d, k) in friction else b.type if b is not None else "no_slip")
         out.append(tuple(pair))
     return tuple(out)
+
+
+def _friction_walls(case) -> list:
+    """(axis, 0/1 for lo/hi, side name, boundary) of the no-slip walls with Coulomb friction
+    (mu_wall): the sides ``_sides`` calls "friction", and the walls ``Model`` gets as frictions."""
+    out = []
+    for d in range(case.ndim):
+        for k, end in enumerate(("lo", "hi")):
+            b = case.boundary(f"{SIDE_NAMES[d]}_{end}")
+            if b is not None and b.type == "no_slip" and getattr(b, "mu_wall", None) is not None:
+                out.append((d, k, f"{SIDE_NAMES[d]}_{end}", b))
+    return out
 
 
 def _inlets(case, components) -> tuple[Inlet, ...]:
@@ -172,9 +182,7 @@ def build(case):
     num = Numerics(cfl=t.cfl, dt_max=t.dt_max, dt_init=t.dt_init, viscous_cfl=t.viscous_cfl,
                    tol=case.solver.tol, viscous_tol=case.solver.viscous_tol, max_iter=case.solver.max_iter,
                    preconditioner=case.solver.preconditioner)
-    walls = {(d, k): case.boundary(f"{SIDE_NAMES[d]}_{end}") for d in range(case.ndim) for k, end in enumerate(("lo", "hi"))}
-    frictions = tuple((d, k, float(b.mu_wall), b.wall_law or "coulomb") for (d, k), b in walls.items()
-                      if _sides(case)[d][k] == "friction")
+    frictions = tuple((d, k, float(b.mu_wall), b.wall_law or "coulomb") for d, k, _, b in _friction_walls(case))
     model = Model(grid, _sides(case), phys, num, _inlets(case, components), frictions)
     geom = build_geometry(case, grid)
     fills = region_fills(case, grid)
@@ -212,9 +220,7 @@ def describe_case(case) -> dict[str, Any]:
         "multigrid_levels": nlev,
         "coarsest_grid": list(coarse),
     }
-    friction = [f"{name}: mu_wall {b.mu_wall:g} ({b.wall_law or 'coulomb'})"
-                for name in (f"{SIDE_NAMES[d]}_{end}" for d in range(case.ndim) for end in ("lo", "hi"))
-                if (b := case.boundary(name)) is not None and getattr(b, "mu_wall", None) is not None]
+    friction = [f"{name}: mu_wall {b.mu_wall:g} ({b.wall_law or 'coulomb'})" for _, _, name, b in _friction_walls(case)]
     if friction:
         out["friction_walls"] = ", ".join(friction)
     if case.solids:  # cut cells cost a moment; only cases with solids need the check
