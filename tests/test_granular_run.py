@@ -93,6 +93,26 @@ def test_c4_smooth_base_and_nu_max_coarse(tmp_path):
     assert run["nu_max 0.01"][1] < 0.8 * run["smooth base"][1]
 
 
+def test_c4_predicted_viscosity_takes_the_time_step_error_out_coarse(tmp_path):
+    """C4 48x20 for 0.5 s: with the granular viscosity and wall friction of the step's start
+    (lagged, the default) the runout at CFL 0.5 is 0.3652 m against 0.3607 m at CFL 0.05 (1.2 %;
+    96x40: 4 %, validation/collapses.md); most of that is the lag of the rheology's pressure. With
+    ``time.viscosity_passes = 1`` (the viscosity of a predictor step's end velocity and pressure)
+    it is 0.3590 vs 0.3595 m (0.13 %). Asserted: < 0.5 % with the predictor, and the lagged CFL 0.5
+    run > 1 % away from the same reference (so the option is what closes the gap)."""
+    runs = {}
+    for name, extra in (("lagged cfl 0.5", []), ("predicted cfl 0.5", ["time.viscosity_passes=1"]),
+                        ("predicted cfl 0.05", ["time.viscosity_passes=1", "time.cfl=0.05"])):
+        s = run_case(load_case(examples_dir() / "balmforth_kerswell.toml", C4_COARSE + extra),
+                     tmp_path / name.replace(" ", "_"), progress=False)
+        assert s["status"] == "completed"
+        runs[name] = s["probes"]["runout"]
+    print("C4 48x20, 0.5 s, runout m:", runs)
+    ref = runs["predicted cfl 0.05"]
+    assert abs(runs["predicted cfl 0.5"] / ref - 1.0) < 0.005
+    assert abs(runs["lagged cfl 0.5"] / ref - 1.0) > 0.01
+
+
 def bagnold_profile(z, h, tan_theta, g_normal, mu1, mu2, I0, d):
     """Steady mu(I) velocity down an incline (m/s): tau/p = tan(theta) = mu(I) at every depth
     fixes I = I0 (tan - mu1) / (mu2 - tan); with p = rho g cos(theta) (h - z) and

@@ -135,8 +135,7 @@ def run(name, key, overrides=()) -> Run:
     out = S["out"] / name
     case = load_case(examples_dir() / f"{CASES[key][0]}.toml", list(overrides))
     done = out / "summary.json"
-    cached = (not S["force"] and done.exists() and (out / "case.toml").exists()
-              and (out / "case.toml").read_text() == case.to_toml()
+    cached = (not S["force"] and done.exists() and same_case(out / "case.toml", case)
               and json.loads(done.read_text()).get("status") == "completed")
     if cached:
         s = json.loads(done.read_text())
@@ -146,6 +145,21 @@ def run(name, key, overrides=()) -> Run:
     print(f"  {name}: {s['steps']} steps, {s['wall_time_s']:.0f} s{' (cached)' if cached else ''}", flush=True)
     RUNS[name] = Run(name, out, s, case, cached)
     return RUNS[name]
+
+
+def same_case(path, case) -> bool:
+    """Whether the run folder's case.toml is ``case``: compared as read by this code, so a field
+    added since (taking its default) does not force a rerun. A changed *default* does not show
+    here: after one, rerun with --force."""
+    if not path.exists():
+        return False
+    text = path.read_text()
+    if text == case.to_toml():
+        return True
+    try:
+        return load_case(path).to_toml() == case.to_toml()
+    except Exception:  # noqa: BLE001 -- an unreadable old case is just not the same case
+        return False
 
 
 def cells_ov(cells):
@@ -563,6 +577,34 @@ def timestep():
     return sec
 
 
+def viscosity_passes():
+    """The time-step pairs again with ``time.viscosity_passes``: the granular viscosity and wall
+    friction taken at a predictor step's end velocity and pressure instead of the step's start."""
+    sec = Section("Time step with a predicted viscosity (time.viscosity_passes)", ["run"] + PAIR_COLS,
+                  notes=[PAIR_NOTE, "Default runs take the granular viscosity and the wall friction at the start of the "
+                         "step (lagged). With time.viscosity_passes = N each step is first taken N times as a "
+                         "predictor (loose tolerance 1e-7), and the viscosity and friction of the final solve come "
+                         "from the last predictor's velocity and pressure."])
+    c4, a05 = G("coarse_c4"), G("coarse_a05")
+    vp = lambda n: [f"time.viscosity_passes={n}"]  # noqa: E731
+    lagged = (c4_run(c4), crit_run("a05", a05))
+    pairs = [("C4, 1 pass", c4_run(c4, "vp1", vp(1)), c4_run(c4, "vp1_cfl0.05", vp(1) + ["time.cfl=0.05"])),
+             ("C4, 2 passes", c4_run(c4, "vp2", vp(2)), c4_run(c4, "vp1_cfl0.05", vp(1) + ["time.cfl=0.05"])),
+             ("a05 DP, 1 pass", crit_run("a05", a05, "DP", vp(1), "_vp1"),
+              crit_run("a05", a05, "DP", vp(1) + ["time.cfl=0.05"], "_vp1_cfl0.05"))]
+    for (label, a, b), base in zip(pairs, (lagged[0], lagged[0], lagged[1])):
+        ch, d, ff, _, _ = pair_rows(sec, a, b, 0.1)
+        sec.claims.append(Claim(f"{label}: runout change CFL 0.5 -> 0.05", f"{pct(ch)} (shape {pct(d[0])}; "
+                                f"{pct(ff)} where both are >= 1.5 cells thick; lagged at CFL 0.5: runout "
+                                f"{f3(base.probe['runout'])} m)", "< 1 %", ch < 0.01))
+        sec.claims.append(Claim(f"{label}: cost at CFL 0.5 against lagged", f"wall {a.s['wall_time_s']:.0f} / "
+                                f"{base.s['wall_time_s']:.0f} s = ×{a.s['wall_time_s'] / base.s['wall_time_s']:.2f}, "
+                                f"steps {a.s['steps']} / {base.s['steps']}", "report", None))
+    plot_profiles("viscosity_passes", [(r.name, profile(r), {}) for _, a, b in pairs[::2] for r in (a, b)],
+                  "predicted viscosity, CFL 0.5 vs 0.05: final profiles")
+    return sec
+
+
 def thesis_mode():
     end, t = ([f"time.end={QUICK_C4_THESIS_END}"], f"_end{QUICK_C4_THESIS_END}") if S["quick"] else ([], "")
     sec = Section("Thesis-style time steps: viscous CFL <= 1 vs convective CFL only", ["run"] + PAIR_COLS, notes=[PAIR_NOTE])
@@ -862,7 +904,7 @@ def reproducibility():
 
 
 EXPERIMENTS = {f.__name__: f for f in (criteria_a05, criteria_a2, criteria_ring, shape_measures, dissipation, shear_bands, grid_c4, grid_a05,
-                                      timestep, thesis_mode, nu_max, smooth_base, friction_models, c4_timing, c4_pressure,
+                                      timestep, viscosity_passes, thesis_mode, nu_max, smooth_base, friction_models, c4_timing, c4_pressure,
                                       runout_scaling, reproducibility)}
 
 

@@ -181,7 +181,7 @@ def build(case):
     t = case.time
     num = Numerics(cfl=t.cfl, dt_max=t.dt_max, dt_init=t.dt_init, viscous_cfl=t.viscous_cfl,
                    tol=case.solver.tol, viscous_tol=case.solver.viscous_tol, max_iter=case.solver.max_iter,
-                   preconditioner=case.solver.preconditioner)
+                   preconditioner=case.solver.preconditioner, viscosity_passes=t.viscosity_passes)
     frictions = tuple((d, k, float(b.mu_wall), b.wall_law or "coulomb") for d, k, _, b in _friction_walls(case))
     model = Model(grid, _sides(case), phys, num, _inlets(case, components), frictions)
     geom = build_geometry(case, grid)

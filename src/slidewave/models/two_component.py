@@ -108,6 +108,7 @@ class Numerics:
     max_iter: int = 300
     limiter: str = "van_leer"
     preconditioner: str = "float32"  # precision of the multigrid V-cycles (the CGs are float64)
+    viscosity_passes: int = 0  # predictor steps that the granular viscosity and friction are taken from
 
 
 def edge_mean(edge_viscosity: str, granular: bool) -> str:
@@ -118,7 +119,7 @@ def edge_mean(edge_viscosity: str, granular: bool) -> str:
     return edge_viscosity
 
 
-FRICTION_PREDICTOR_TOL = 1e-7  # relative residual of the friction walls' predictor solve
+PREDICTOR_TOL = 1e-7  # relative residual of solves that only predict the viscosity's velocity and pressure
 
 
 def _add_drag(a, b):
@@ -143,6 +144,7 @@ class Model:
         # the basal correction is for granular (pressure-dependent) materials: Newtonian-only runs
         # keep the harmonic wall edges and their program as it was
         granular = any(m is not None for m in physics.viscosity_models)
+        self.passes = numerics.viscosity_passes if granular else 0
         self.basal_wall = physics.basal_pressure == "wall" and granular
         self.edge_arithmetic = edge_mean(physics.edge_viscosity, granular) == "arithmetic"
         self.vsolve = ViscousSolver(grid, sides, numerics.viscous_tol, numerics.max_iter,
@@ -314,7 +316,16 @@ class Model:
         # which the VOF step needs: its volume compensation assumes div u = 0
         u = s.u
         alpha, u_star, rho_face = self.advect(s, u, geom, dt)
-        u_visc, eta, vinfo = self.viscous(s, self.apply_inlets(u, t_new), alpha, u_star, rho_face, geom, dt)
+        u_in = self.apply_inlets(u, t_new)
+        u_rheo, p_rheo, u_pred = u_in, s.p, None
+        for _ in range(self.passes):
+            # predictor: the step with the viscosity and wall friction of its start; the step is
+            # then taken again with those of the predictor's end velocity and pressure. A lagged
+            # rheology pressure made the runout depend on dt (C4 96x40, CFL 0.5 vs 0.05: 4 %)
+            u_pred, _, _ = self.viscous(s, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
+                                        tol=PREDICTOR_TOL, x0=u_pred)
+            u_rheo, p_rheo, _ = self.project(s, alpha, u_pred, rho_face, geom, dt, tol=PREDICTOR_TOL)
+        u_visc, eta, vinfo = self.viscous(s, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo, x0=u_pred)
         u_new, p_new, pinfo = self.project(s, alpha, u_visc, rho_face, geom, dt)
 
         conv, visc = self.cfl_numbers(u, self.density(alpha), eta, dt)
@@ -348,10 +359,17 @@ class Model:
                                            self.unknown_mask(geom), self.num.limiter, rho_floor=min(phys.rho))
         return alpha, u_star, rho_face
 
-    def viscous(self, s: State, u, alpha, u_star, rho_face, geom: Geometry, dt):
-        """Backward-Euler viscous stress with gravity and the old pressure gradient (coupled, SPD)."""
+    def viscous(self, s: State, u, alpha, u_star, rho_face, geom: Geometry, dt, u_rheo=None, p_rheo=None, tol=None,
+                x0=None):
+        """Backward-Euler viscous stress with gravity and the old pressure gradient (coupled, SPD).
+
+        ``u_rheo``, ``p_rheo``: the velocity and pressure the viscosity and the wall friction are
+        evaluated at (default ``u`` and ``s.p``, the step's start); ``tol``: the solve's relative
+        residual (default ``viscous_tol``); ``x0``: the first guess (default ``u_star``)."""
         g, phys = self.grid, self.phys
-        eta = self.viscosity(alpha, u, s.p)
+        u_rheo = u if u_rheo is None else u_rheo
+        p_rheo = s.p if p_rheo is None else p_rheo
+        eta = self.viscosity(alpha, u_rheo, p_rheo)
         gradp = self.pressure_gradient(s.p)
         vol, vol_frac = self.face_vol, None
         if geom.wall_coef:  # cut cells: the momentum of a face lives in its open volume
@@ -374,17 +392,22 @@ class Model:
             # open volumes: eta x open fraction scales the cell and edge dissipation volumes
             eta_solve = jnp.where(geom.open_frac > 0, eta, 0.0)
             embedded = self.embedded_wall_drag(eta, geom)
-        drag = self.wall_drag(u, s.p, alpha) if self.frictions else None
+        drag = self.wall_drag(u_rheo, p_rheo, alpha) if self.frictions else None
         drag = _add_drag(drag, embedded)
-        # with friction walls this solve only predicts the sliding speed for the Picard pass below,
-        # which solves to the full tolerance: 1e-7 instead of 1e-9 here takes 7 CG iterations
-        # instead of 10 (C4 288x112) and moves the result by ~4e-10 relative (1e-5: 4, 4e-8)
-        tol = max(self.num.viscous_tol, FRICTION_PREDICTOR_TOL) if self.frictions else None
-        u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_star,
+        # without predictor steps, friction walls get a Picard pass below with the friction of the
+        # new sliding speed, and this solve only predicts that speed: 1e-7 instead of 1e-9 here
+        # takes 7 CG iterations instead of 10 (C4 288x112) and moves the result by ~4e-10
+        # relative (1e-5: 4, 4e-8)
+        picard = self.frictions and not self.passes
+        if tol is None:
+            tol = max(self.num.viscous_tol, PREDICTOR_TOL) if picard else None
+        else:
+            tol = max(self.num.viscous_tol, tol)
+        u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_star if x0 is None else x0,
                                           atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac,
                                           shear_inv=geom.shear_inv, tol=tol)
-        if self.frictions:  # one Picard pass: friction from the new sliding speed (O(dt^2) lag)
-            drag = _add_drag(self.wall_drag(u_visc, s.p, alpha), embedded)
+        if picard:  # one Picard pass: friction from the new sliding speed (O(dt^2) lag)
+            drag = _add_drag(self.wall_drag(u_visc, p_rheo, alpha), embedded)
             u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_visc,
                                               atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac,
                                               shear_inv=geom.shear_inv)
@@ -456,8 +479,9 @@ class Model:
                 drag[d] = drag[d].at[st.sl(nd, e, idx)].add(jnp.squeeze(k, axis=e))
         return tuple(drag)
 
-    def project(self, s: State, alpha, u_visc, rho_face, geom: Geometry, dt):
-        """Incremental variable-density projection; returns (u, p, SolveInfo)."""
+    def project(self, s: State, alpha, u_visc, rho_face, geom: Geometry, dt, tol=None):
+        """Incremental variable-density projection; returns (u, p, SolveInfo). ``tol``: the
+        solve's relative residual (default ``tol``)."""
         g = self.grid
         mask = self.unknown_mask(geom)
         rho_edge = face_density(self.density(alpha))
@@ -466,7 +490,8 @@ class Model:
         b = -divergence(g, u_visc, geom.face_frac)
         # floor near round-off of the fluxes themselves: a divergence-free u** needs no iterations
         atol = ROUNDOFF_FLOOR * flux_scale(g, u_visc, geom.face_frac)
-        phi, pinfo = self.psolve.solve(T, geom.open_frac <= 0.0, b, atol=atol)
+        phi, pinfo = self.psolve.solve(T, geom.open_frac <= 0.0, b, atol=atol,
+                                       tol=None if tol is None else max(self.num.tol, tol))
         u_new = gradient_update(g, self.sides, u_visc, phi, rho_proj, geom.face_frac, dt)
         return u_new, s.p + phi, pinfo
 

@@ -149,7 +149,8 @@ class PressureSolver:
             lv.append(_level(T, extra))
         return lv
 
-    def solve(self, T: tuple, solid, b, x0=None, atol=0.0):
+    def solve(self, T: tuple, solid, b, x0=None, atol=0.0, tol=None):
+        """phi with div(T grad phi) = b; ``tol``: relative residual (default the solver's)."""
         lv = self.levels(T, solid)
         fluid = jnp.where(solid, 0.0, 1.0)
         if self.singular:  # closed box: remove the constant null space from the data
@@ -161,7 +162,8 @@ class PressureSolver:
         precond = preconditioner(self.ops, self.ops.apply, lv, jnp.zeros_like(lv[-1].extra), self.precond_dtype,
                                  _scaled, jnp.where(s > 0, s, 1.0), singular=self.singular)
         x0 = jnp.zeros_like(b) if x0 is None else x0
-        x, info = pcg(apply, b, x0, precond, self.tol, self.max_iter, atol=jnp.maximum(atol, 1e-300))
+        x, info = pcg(apply, b, x0, precond, self.tol if tol is None else tol, self.max_iter,
+                      atol=jnp.maximum(atol, 1e-300))
         if self.singular:
             x = x - fluid * jnp.sum(x * fluid) / jnp.sum(fluid)
         return x, info
