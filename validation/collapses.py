@@ -597,9 +597,16 @@ def viscosity_passes():
         sec.claims.append(Claim(f"{label}: runout change CFL 0.5 -> 0.05", f"{pct(ch)} (shape {pct(d[0])}; "
                                 f"{pct(ff)} where both are >= 1.5 cells thick; lagged at CFL 0.5: runout "
                                 f"{f3(base.probe['runout'])} m)", "< 1 %", ch < 0.01))
-        sec.claims.append(Claim(f"{label}: cost at CFL 0.5 against lagged", f"wall {a.s['wall_time_s']:.0f} / "
-                                f"{base.s['wall_time_s']:.0f} s = ×{a.s['wall_time_s'] / base.s['wall_time_s']:.2f}, "
-                                f"steps {a.s['steps']} / {base.s['steps']}", "report", None))
+        n = a.case.time.viscosity_passes
+        friction = any(getattr(b, "mu_wall", None) is not None for b in vars(a.case.boundaries).values())
+        vit = lambda r: r.s["solver_iterations"]["viscous"]["mean"]  # noqa: E731 -- the final solve's
+        sec.claims.append(Claim(f"{label}: cost at CFL 0.5 against lagged",
+                                f"solves per step: viscous {n + 1} / {2 if friction else 1}, pressure {n + 1} / 1 "
+                                f"({'the lagged run already solves twice for its wall friction; ' if friction else ''}"
+                                f"the predictors' at tolerance 1e-7, warm-started); final viscous solve "
+                                f"{vit(a):.1f} / {vit(base):.1f} CG iterations; steps {a.s['steps']} / {base.s['steps']}; "
+                                f"wall {a.s['wall_time_s']:.0f} / {base.s['wall_time_s']:.0f} s, not comparable "
+                                f"unless both ran on the same quiet host", "report", None))
     plot_profiles("viscosity_passes", [(r.name, profile(r), {}) for _, a, b in pairs[::2] for r in (a, b)],
                   "predicted viscosity, CFL 0.5 vs 0.05: final profiles")
     return sec
