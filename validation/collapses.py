@@ -607,6 +607,15 @@ def viscosity_passes():
                                 f"{vit(a):.1f} / {vit(base):.1f} CG iterations; steps {a.s['steps']} / {base.s['steps']}; "
                                 f"wall {a.s['wall_time_s']:.0f} / {base.s['wall_time_s']:.0f} s, not comparable "
                                 f"unless both ran on the same quiet host", "report", None))
+    # against the thesis-style step (viscous CFL 1: dt ~ 1e-5 s, lagged): does the predictor land nearer?
+    for label, mk in (("C4", lambda t, ex: c4_run(G("thesis_c4"), t, ex)),
+                      ("a05 DP", lambda t, ex: crit_run("a05", G("thesis_a05"), "DP", ex, "" if t == "base" else "_" + t))):
+        ref = mk("vcfl1", ["time.viscous_cfl=1"])
+        rows = [(r, shape_difference(profile(r), profile(ref), 0.1)) for r in (mk("base", []), mk("vp1", vp(1)))]
+        sec.claims.append(Claim(f"{label} {ref.s['cells'][0]}x{ref.s['cells'][1]}: lagged / 1 pass at CFL 0.5 against viscous CFL 1",
+                                "runout " + " / ".join(f3(r.probe["runout"]) for r, _ in rows) + f" vs {f3(ref.probe['runout'])} m; "
+                                "max dz/h0 " + " / ".join(pct(d[0]) for _, d in rows) + "; L1(h) " +
+                                " / ".join(pct(d[1]) for _, d in rows), "report", None))
     plot_profiles("viscosity_passes", [(r.name, profile(r), {}) for _, a, b in pairs[::2] for r in (a, b)],
                   "predicted viscosity, CFL 0.5 vs 0.05: final profiles")
     return sec
