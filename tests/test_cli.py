@@ -36,16 +36,29 @@ def test_check_names_the_friction_walls_and_their_law():
     assert "y_lo: mu_wall 0.3 (face_viscosity)" in r.stdout
 
 
+def check_shows(example, overrides, shown):
+    args = ["check", str(examples_dir() / example)] + [x for o in overrides for x in ("--set", o)]
+    r = runner.invoke(app, args, env={"COLUMNS": "200"})
+    assert r.exit_code == 0, r.stderr
+    assert shown in r.stdout
+
+
 @pytest.mark.parametrize("example, overrides, shown", [
     ("balmforth_kerswell.toml", [], "arithmetic (auto)"),  # granular
     ("dam_break.toml", [], "harmonic (auto)"),  # Newtonian only
     ("balmforth_kerswell.toml", ['physics.edge_viscosity="harmonic"'], "harmonic (harmonic)"),
 ])
 def test_check_names_the_edge_viscosity_in_use(example, overrides, shown):
-    args = ["check", str(examples_dir() / example)] + [x for o in overrides for x in ("--set", o)]
-    r = runner.invoke(app, args, env={"COLUMNS": "200"})
-    assert r.exit_code == 0, r.stderr
-    assert shown in r.stdout
+    check_shows(example, overrides, shown)
+
+
+@pytest.mark.parametrize("example, overrides, shown", [
+    ("balmforth_kerswell.toml", [], "0 (lagged granular viscosity)"),
+    ("balmforth_kerswell.toml", ["time.viscosity_passes=1"], "1 (predicted granular viscosity)"),
+    ("dam_break.toml", ["time.viscosity_passes=2"], "2 (no granular material: not used)"),
+])
+def test_check_names_the_viscosity_passes(example, overrides, shown):
+    check_shows(example, overrides, shown)
 
 
 @pytest.mark.parametrize("args, start", [
