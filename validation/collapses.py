@@ -607,6 +607,11 @@ def viscosity_passes():
                                 f"{vit(a):.1f} / {vit(base):.1f} CG iterations; steps {a.s['steps']} / {base.s['steps']}; "
                                 f"wall {a.s['wall_time_s']:.0f} / {base.s['wall_time_s']:.0f} s, not comparable "
                                 f"unless both ran on the same quiet host", "report", None))
+    # the criteria's shape difference at a = 1/2 moved with dt (criteria_a05): does the predictor move it?
+    mn = [(crit_run("a05", a05, "DP", ex, t), crit_run("a05", a05, "MN", ex, t)) for ex, t in (([], ""), (vp(1), "_vp1"))]
+    d = [shape_difference(profile(b), profile(a), 0.1) for a, b in mn]
+    sec.claims.append(Claim(f"a05 {a05[0]}x{a05[1]}: shape MN vs DP, lagged / 1 pass", f"max dz/h0 {pct(d[0][0])} / "
+                            f"{pct(d[1][0])}, L1(h) {pct(d[0][1])} / {pct(d[1][1])}", "report (thesis: < 1 %)", None))
     # against the thesis-style step (viscous CFL 1: dt ~ 1e-5 s, lagged): does the predictor land nearer?
     for label, mk in (("C4", lambda t, ex: c4_run(G("thesis_c4"), t, ex)),
                       ("a05 DP", lambda t, ex: crit_run("a05", G("thesis_a05"), "DP", ex, "" if t == "base" else "_" + t))):
