@@ -201,7 +201,8 @@ class Model:
         Newtonian components contribute their constant mu; granular ones (``viscosity_models``)
         rho_i nu_i(D, p_s) from the registered rheology, with D from the current velocity and the
         effective pressure p_s of ``effective_pressure``, truncated to [nu_min, nu_max].
-        The viscosity is lagged (evaluated at the start of the step, Picard), the stress implicit.
+        The step evaluates it at its start velocity and pressure (lagged, Picard), or with
+        ``viscosity_passes`` at a predictor step's end; the stress is implicit.
         ``D``: the strain rate of ``u`` at cells (..., 3, 3) if the caller has it already.
         """
         a = jnp.clip(self.full_fractions(alpha), 0.0, 1.0)
