@@ -147,19 +147,23 @@ def run(name, key, overrides=()) -> Run:
     return RUNS[name]
 
 
+# fields added to the case format whose default reproduces the runs made before they existed
+NEUTRAL_NEW_FIELDS = ("viscosity_passes = 0",)
+
+
 def same_case(path, case) -> bool:
-    """Whether the run folder's case.toml is ``case``: compared as read by this code, so a field
-    added since (taking its default) does not force a rerun. A changed *default* does not show
-    here: after one, rerun with --force."""
+    """Whether the run folder's case.toml is ``case`` as written by this code. A run made before
+    a field of NEUTRAL_NEW_FIELDS existed, which lacks its line, still matches when the case has
+    that field at its neutral default. Anything else must match exactly: an older default
+    (e.g. the harmonic edges before physics.edge_viscosity) must not pass as the current one."""
     if not path.exists():
         return False
-    text = path.read_text()
-    if text == case.to_toml():
+    old, new = path.read_text(), case.to_toml()
+    if old == new:
         return True
-    try:
-        return load_case(path).to_toml() == case.to_toml()
-    except Exception:  # noqa: BLE001 -- an unreadable old case is just not the same case
-        return False
+    lines = [ln for ln in new.splitlines(keepends=True)
+             if not (ln.strip() in NEUTRAL_NEW_FIELDS and ln not in old.splitlines(keepends=True))]
+    return "".join(lines) == old
 
 
 def cells_ov(cells):
