@@ -70,7 +70,24 @@ C4_VARIANTS = {
 }
 
 
-def test_c4_smooth_base_and_nu_max_coarse(tmp_path):
+@pytest.fixture(scope="module")
+def c4_coarse(tmp_path_factory):
+    """run(extra overrides) -> summary of C4_COARSE + extra; each case runs once per module (the
+    example as shipped is both the smooth-base and the lagged CFL 0.5 run below)."""
+    done = {}
+
+    def run(extra):
+        key = tuple(extra)
+        if key not in done:
+            out = tmp_path_factory.mktemp("c4_coarse")
+            done[key] = run_case(load_case(examples_dir() / "balmforth_kerswell.toml", C4_COARSE + list(extra)), out,
+                                 progress=False)
+        return done[key]
+
+    return run
+
+
+def test_c4_smooth_base_and_nu_max_coarse(c4_coarse):
     """C4 at 48x20 for 0.5 s, the coarse version of two validation claims (validation/collapses.py
     runs them at 96x40): the smooth base (mu_wall = 0.317, sec. II.3.3, Fig. II.21) lets the pile
     run out further than a no-slip base (measured +21 % here; asserted > 3 %), with
@@ -81,9 +98,7 @@ def test_c4_smooth_base_and_nu_max_coarse(tmp_path):
     it creeps on to the end wall (0.5 m) and ends flatter (asserted: 0.1 m further, 20 % lower)."""
     s = {}
     for name, extra in C4_VARIANTS.items():
-        out = tmp_path / name.replace(" ", "_")
-        s[name] = run_case(load_case(examples_dir() / "balmforth_kerswell.toml", C4_COARSE + extra), out,
-                           progress=False)
+        s[name] = c4_coarse(extra)
         assert s[name]["status"] == "completed"
     run = {k: (v["probes"]["runout"], v["probes"]["height"]) for k, v in s.items()}
     print("C4 48x20, 0.5 s (runout m, height m):", run)
@@ -93,7 +108,7 @@ def test_c4_smooth_base_and_nu_max_coarse(tmp_path):
     assert run["nu_max 0.01"][1] < 0.8 * run["smooth base"][1]
 
 
-def test_c4_predicted_viscosity_takes_the_time_step_error_out_coarse(tmp_path):
+def test_c4_predicted_viscosity_takes_the_time_step_error_out_coarse(c4_coarse):
     """C4 48x20 for 0.5 s: with the granular viscosity and wall friction of the step's start
     (lagged, the default) the runout at CFL 0.5 is 0.3652 m against 0.3607 m at CFL 0.05 (1.2 %;
     96x40: 4 %, validation/collapses.md); most of that is the lag of the rheology's pressure. With
@@ -103,8 +118,7 @@ def test_c4_predicted_viscosity_takes_the_time_step_error_out_coarse(tmp_path):
     runs = {}
     for name, extra in (("lagged cfl 0.5", []), ("predicted cfl 0.5", ["time.viscosity_passes=1"]),
                         ("predicted cfl 0.05", ["time.viscosity_passes=1", "time.cfl=0.05"])):
-        s = run_case(load_case(examples_dir() / "balmforth_kerswell.toml", C4_COARSE + extra),
-                     tmp_path / name.replace(" ", "_"), progress=False)
+        s = c4_coarse(extra)
         assert s["status"] == "completed"
         runs[name] = s["probes"]["runout"]
     print("C4 48x20, 0.5 s, runout m:", runs)
