@@ -223,8 +223,10 @@ def describe_case(case) -> dict[str, Any]:
     granular = any(m is not None for m in _materials(case, list(case.component_names))[2])
     out["edge_viscosity"] = f"{edge_mean(case.physics.edge_viscosity, granular)} ({case.physics.edge_viscosity})"
     n = case.time.viscosity_passes
-    out["viscosity_passes"] = (f"{n} (no granular material: not used)" if n and not granular else
-                               f"{n} ({'predicted' if n else 'lagged'} granular viscosity)" if granular else "0")
+    if granular:
+        out["viscosity_passes"] = f"{n} ({'predicted' if n else 'lagged'} granular viscosity)"
+    else:
+        out["viscosity_passes"] = f"{n} (no granular material: not used)" if n else "0"
     friction = [f"{name}: mu_wall {b.mu_wall:g} ({b.wall_law or 'coulomb'})" for _, _, name, b in _friction_walls(case)]
     if friction:
         out["friction_walls"] = ", ".join(friction)
