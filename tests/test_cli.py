@@ -53,9 +53,10 @@ def test_check_names_the_edge_viscosity_in_use(example, overrides, shown):
 
 
 @pytest.mark.parametrize("example, overrides, shown", [
-    ("balmforth_kerswell.toml", [], "0 (lagged granular viscosity)"),
-    ("balmforth_kerswell.toml", ["time.viscosity_passes=1"], "1 (predicted granular viscosity)"),
-    ("dam_break.toml", ["time.viscosity_passes=2"], "2 (no granular material: not used)"),
+    ("balmforth_kerswell.toml", [], "1 (predicted granular viscosity)"),
+    ("balmforth_kerswell.toml", ["time.viscosity_passes=0"], "0 (lagged granular viscosity)"),
+    ("dam_break.toml", [], "1 (no granular material: not used)"),
+    ("dam_break.toml", ["time.viscosity_passes=0"], "0"),
 ])
 def test_check_names_the_viscosity_passes(example, overrides, shown):
     check_shows(example, overrides, shown)

@@ -73,7 +73,7 @@ C4_VARIANTS = {
 @pytest.fixture(scope="module")
 def c4_coarse(tmp_path_factory):
     """run(extra overrides) -> summary of C4_COARSE + extra; each case runs once per module (the
-    example as shipped is both the smooth-base and the lagged CFL 0.5 run below)."""
+    example as shipped is both the smooth-base and the predicted CFL 0.5 run below)."""
     done = {}
 
     def run(extra):
@@ -110,14 +110,15 @@ def test_c4_smooth_base_and_nu_max_coarse(c4_coarse):
 
 def test_c4_predicted_viscosity_takes_the_time_step_error_out_coarse(c4_coarse):
     """C4 48x20 for 0.5 s: with the granular viscosity and wall friction of the step's start
-    (lagged, the default) the runout at CFL 0.5 is 0.3652 m against 0.3607 m at CFL 0.05 (1.2 %;
-    96x40: 4 %, validation/collapses.md); most of that is the lag of the rheology's pressure. With
-    ``time.viscosity_passes = 1`` (the viscosity of a predictor step's end velocity and pressure)
-    it is 0.3590 vs 0.3595 m (0.13 %). Asserted: < 0.5 % with the predictor, and the lagged CFL 0.5
-    run > 1 % away from the same reference (so the option is what closes the gap)."""
+    (``time.viscosity_passes = 0``, lagged) the runout at CFL 0.5 is 0.3652 m against 0.3607 m at
+    CFL 0.05 (1.2 %; 96x40: 4 %, validation/collapses_viscosity_passes.md); most of that is the lag
+    of the rheology's pressure. With the default ``time.viscosity_passes = 1`` (the viscosity of a
+    predictor step's end velocity and pressure) it is 0.3590 vs 0.3595 m (0.13 %). Asserted:
+    < 0.5 % with the predictor, and the lagged CFL 0.5 run > 1 % away from the same reference (so
+    the predictor is what closes the gap)."""
     runs = {}
-    for name, extra in (("lagged cfl 0.5", []), ("predicted cfl 0.5", ["time.viscosity_passes=1"]),
-                        ("predicted cfl 0.05", ["time.viscosity_passes=1", "time.cfl=0.05"])):
+    for name, extra in (("lagged cfl 0.5", ["time.viscosity_passes=0"]), ("predicted cfl 0.5", []),
+                        ("predicted cfl 0.05", ["time.cfl=0.05"])):
         s = c4_coarse(extra)
         assert s["status"] == "completed"
         runs[name] = s["probes"]["runout"]

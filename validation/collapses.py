@@ -4,7 +4,7 @@ and the run time of the subaerial collapse C4 (Figs. II.16-II.21, sec. II.3.1).
 
     .venv/bin/python validation/collapses.py [--quick] [--only NAME[,NAME]] [--out DIR] [--force]
 
-NAME: criteria_a05 criteria_a2 criteria_ring shape_measures dissipation shear_bands grid_c4 grid_a05 timestep
+NAME: criteria_a05 criteria_a2 criteria_ring shape_measures dissipation shear_bands grid_c4 grid_a05 timestep viscosity_passes
 thesis_mode nu_max smooth_base c4_timing c4_pressure runout_scaling reproducibility (shape_measures / dissipation / shear_bands reuse the criteria runs).
 Writes validation/collapses.md (every measured number and one PASS / FAIL / INFO line per claim)
 and validation/collapses_*.png. Runs go to DIR/<name> (default validation/runs/collapses); a run
@@ -39,7 +39,7 @@ from slidewave import examples_dir
 from slidewave.analysis.profile import (film_free_difference, on_ref_columns, pile_profile, read_profile_csv,
                                         runout_and_height, shape_difference)
 from slidewave.io.atomic import atomic_write_text
-from slidewave.io.case import Physics, load_case
+from slidewave.io.case import Physics, Time, load_case
 from slidewave.io.vtk import read_pvd, read_vtr
 from slidewave.runner import run_case
 
@@ -582,51 +582,53 @@ def timestep():
 
 
 def viscosity_passes():
-    """The time-step pairs again with ``time.viscosity_passes``: the granular viscosity and wall
-    friction taken at a predictor step's end velocity and pressure instead of the step's start."""
-    sec = Section("Time step with a predicted viscosity (time.viscosity_passes)", ["run"] + PAIR_COLS,
-                  notes=[PAIR_NOTE, "Default runs take the granular viscosity and the wall friction at the start of the "
-                         "step (lagged). With time.viscosity_passes = N each step is first taken N times as a "
-                         "predictor (loose tolerance 1e-7), and the viscosity and friction of the final solve come "
-                         "from the last predictor's velocity and pressure."])
+    """The time-step pairs again with other ``time.viscosity_passes``: 0 takes the granular
+    viscosity and wall friction at the step's start (lagged), the default 1 and 2 at a predictor
+    step's end velocity and pressure."""
+    sec = Section("Time step and the predicted viscosity (time.viscosity_passes)", ["run"] + PAIR_COLS,
+                  notes=[PAIR_NOTE, "With time.viscosity_passes = N (default 1) each step is first taken N times as a "
+                         "predictor (loose tolerance 1e-7), and the granular viscosity and wall friction of the final "
+                         "solve come from the last predictor's velocity and pressure; N = 0 takes them at the step's "
+                         "start (lagged)."])
     c4, a05 = G("coarse_c4"), G("coarse_a05")
     vp = lambda n: [f"time.viscosity_passes={n}"]  # noqa: E731
-    lagged = (c4_run(c4), crit_run("a05", a05))
-    pairs = [("C4, 1 pass", c4_run(c4, "vp1", vp(1)), c4_run(c4, "vp1_cfl0.05", vp(1) + ["time.cfl=0.05"])),
-             ("C4, 2 passes", c4_run(c4, "vp2", vp(2)), c4_run(c4, "vp1_cfl0.05", vp(1) + ["time.cfl=0.05"])),
-             ("a05 DP, 1 pass", crit_run("a05", a05, "DP", vp(1), "_vp1"),
-              crit_run("a05", a05, "DP", vp(1) + ["time.cfl=0.05"], "_vp1_cfl0.05"))]
-    for (label, a, b), base in zip(pairs, (lagged[0], lagged[0], lagged[1])):
+    default = (c4_run(c4), crit_run("a05", a05))
+    pairs = [("C4, 0 passes (lagged)", c4_run(c4, "vp0", vp(0)), c4_run(c4, "vp0_cfl0.05", vp(0) + ["time.cfl=0.05"])),
+             ("C4, 2 passes", c4_run(c4, "vp2", vp(2)), c4_run(c4, "cfl0.05", ["time.cfl=0.05"])),
+             ("a05 DP, 0 passes (lagged)", crit_run("a05", a05, "DP", vp(0), "_vp0"),
+              crit_run("a05", a05, "DP", vp(0) + ["time.cfl=0.05"], "_vp0_cfl0.05"))]
+    for (label, a, b), base in zip(pairs, (default[0], default[0], default[1])):
         ch, d, ff, _, _ = pair_rows(sec, a, b, 0.1)
         sec.claims.append(Claim(f"{label}: runout change CFL 0.5 -> 0.05", f"{pct(ch)} (shape {pct(d[0])}; "
-                                f"{pct(ff)} where both are >= 1.5 cells thick; lagged at CFL 0.5: runout "
-                                f"{f3(base.probe['runout'])} m)", "< 1 %", ch < 0.01))
-        n = a.case.time.viscosity_passes
+                                f"{pct(ff)} where both are >= 1.5 cells thick; default (1 pass) at CFL 0.5: runout "
+                                f"{f3(base.probe['runout'])} m)", "report (the default's is in the time-step section)", None))
+        n, n0 = a.case.time.viscosity_passes, base.case.time.viscosity_passes
         friction = any(getattr(b, "mu_wall", None) is not None for b in vars(a.case.boundaries).values())
         vit = lambda r: r.s["solver_iterations"]["viscous"]["mean"]  # noqa: E731 -- the final solve's
-        sec.claims.append(Claim(f"{label}: cost at CFL 0.5 against lagged",
-                                f"solves per step: viscous {n + 1} / {2 if friction else 1}, pressure {n + 1} / 1 "
-                                f"({'the lagged run already solves twice for its wall friction; ' if friction else ''}"
-                                f"the predictors' at tolerance 1e-7, warm-started); final viscous solve "
-                                f"{vit(a):.1f} / {vit(base):.1f} CG iterations; steps {a.s['steps']} / {base.s['steps']}; "
-                                f"wall {a.s['wall_time_s']:.0f} / {base.s['wall_time_s']:.0f} s, not comparable "
-                                f"unless both ran on the same quiet host", "report", None))
+        solves = lambda k: (k + 1) if k else (2 if friction else 1)  # noqa: E731 -- lagged: the friction Picard pass
+        sec.claims.append(Claim(f"{label}: cost at CFL 0.5 against the default",
+                                f"solves per step: viscous {solves(n)} / {solves(n0)}, pressure {n + 1} / {n0 + 1} "
+                                f"(predictors at tolerance 1e-7, warm-started"
+                                f"{'; the lagged run solves twice for its wall friction' if friction and not n else ''}); "
+                                f"final viscous solve {vit(a):.1f} / {vit(base):.1f} CG iterations; steps {a.s['steps']} / "
+                                f"{base.s['steps']}; wall {a.s['wall_time_s']:.0f} / {base.s['wall_time_s']:.0f} s, not "
+                                f"comparable unless both ran on the same quiet host", "report", None))
     # the criteria's shape difference at a = 1/2 moved with dt (criteria_a05): does the predictor move it?
-    mn = [(crit_run("a05", a05, "DP", ex, t), crit_run("a05", a05, "MN", ex, t)) for ex, t in (([], ""), (vp(1), "_vp1"))]
+    mn = [(crit_run("a05", a05, "DP", ex, t), crit_run("a05", a05, "MN", ex, t)) for ex, t in ((vp(0), "_vp0"), ([], ""))]
     d = [shape_difference(profile(b), profile(a), 0.1) for a, b in mn]
     sec.claims.append(Claim(f"a05 {a05[0]}x{a05[1]}: shape MN vs DP, lagged / 1 pass", f"max dz/h0 {pct(d[0][0])} / "
                             f"{pct(d[1][0])}, L1(h) {pct(d[0][1])} / {pct(d[1][1])}", "report (thesis: < 1 %)", None))
-    # against the thesis-style step (viscous CFL 1: dt ~ 1e-5 s, lagged): does the predictor land nearer?
+    # against the thesis-style step (viscous CFL 1, dt ~ 1e-5 s; the default 1 pass): lagged vs 1 pass
     for label, mk in (("C4", lambda t, ex: c4_run(G("thesis_c4"), t, ex)),
                       ("a05 DP", lambda t, ex: crit_run("a05", G("thesis_a05"), "DP", ex, "" if t == "base" else "_" + t))):
         ref = mk("vcfl1", ["time.viscous_cfl=1"])
-        rows = [(r, shape_difference(profile(r), profile(ref), 0.1)) for r in (mk("base", []), mk("vp1", vp(1)))]
+        rows = [(r, shape_difference(profile(r), profile(ref), 0.1)) for r in (mk("vp0", vp(0)), mk("base", []))]
         sec.claims.append(Claim(f"{label} {ref.s['cells'][0]}x{ref.s['cells'][1]}: lagged / 1 pass at CFL 0.5 against viscous CFL 1",
                                 "runout " + " / ".join(f3(r.probe["runout"]) for r, _ in rows) + f" vs {f3(ref.probe['runout'])} m; "
                                 "max dz/h0 " + " / ".join(pct(d[0]) for _, d in rows) + "; L1(h) " +
                                 " / ".join(pct(d[1]) for _, d in rows), "report", None))
     plot_profiles("viscosity_passes", [(r.name, profile(r), {}) for _, a, b in pairs[::2] for r in (a, b)],
-                  "predicted viscosity, CFL 0.5 vs 0.05: final profiles")
+                  "lagged viscosity, CFL 0.5 vs 0.05: final profiles")
     return sec
 
 
@@ -979,7 +981,8 @@ def write_report(args, names, sections, t0):
              f"{' --only ' + ','.join(names) if args.only else ''}` in {time.perf_counter() - t0:.0f} s "
              f"({'coarse --quick grids: numbers are not the thesis resolution' if args.quick else 'full resolution'}). "
              f"Runs in `{shown(args.out)}`, with physics.basal_pressure = \"{phys.basal_pressure}\" and "
-             f"physics.edge_viscosity = \"{phys.edge_viscosity}\" (the defaults). Claims: {count['PASS']} PASS, "
+             f"physics.edge_viscosity = \"{phys.edge_viscosity}\", time.viscosity_passes = "
+             f"{Time.model_fields['viscosity_passes'].default} (the defaults). Claims: {count['PASS']} PASS, "
              f"{count['FAIL']} FAIL, {count['INFO']} INFO."), ""]
     if pending:
         lines += [f"**Partial report**: {len(done)} of {len(names)} experiments done ({', '.join(done)}); "

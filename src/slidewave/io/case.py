@@ -556,11 +556,12 @@ class Time(_Model):
     dt_init: float = Field(1e-4, gt=0, description="first step > 0 (s), <= dt_max")
     viscous_cfl: float | None = Field(None, gt=0, description="viscous Courant number > 0 (III.45); omitted: none")
     max_steps: int | None = Field(None, gt=0, description="integer > 0; omitted: no limit")
-    viscosity_passes: int = Field(0, ge=0, le=3, description="integer 0 ... 3: predictor steps per time step for the "
-                                                             "granular viscosity and wall friction; 0 takes them at "
-                                                             "the step's start (lagged), 1 runs the step once as a "
-                                                             "predictor and takes them at its end velocity and "
-                                                             "pressure (costs a loose viscous and pressure solve)")
+    viscosity_passes: int = Field(1, ge=0, le=3, description="integer 0 ... 3: predictor steps per time step for the "
+                                                             "granular viscosity and wall friction; 1 (default) runs "
+                                                             "the step once as a predictor and takes them at its end "
+                                                             "velocity and pressure (costs a loose viscous and "
+                                                             "pressure solve), 0 takes them at the step's start "
+                                                             "(lagged)")
 
     @model_validator(mode="after")
     def _check(self):

@@ -108,7 +108,7 @@ class Numerics:
     max_iter: int = 300
     limiter: str = "van_leer"
     preconditioner: str = "float32"  # precision of the multigrid V-cycles (the CGs are float64)
-    viscosity_passes: int = 0  # predictor steps that the granular viscosity and friction are taken from
+    viscosity_passes: int = 1  # predictor steps that the granular viscosity and friction are taken from
 
 
 def edge_mean(edge_viscosity: str, granular: bool) -> str:
@@ -201,8 +201,8 @@ class Model:
         Newtonian components contribute their constant mu; granular ones (``viscosity_models``)
         rho_i nu_i(D, p_s) from the registered rheology, with D from the current velocity and the
         effective pressure p_s of ``effective_pressure``, truncated to [nu_min, nu_max].
-        The step evaluates it at its start velocity and pressure (lagged, Picard), or with
-        ``viscosity_passes`` at a predictor step's end; the stress is implicit.
+        The step evaluates it at a predictor step's end velocity and pressure
+        (``viscosity_passes`` >= 1, the default) or at its start (0: lagged); the stress is implicit.
         ``D``: the strain rate of ``u`` at cells (..., 3, 3) if the caller has it already.
         """
         a = jnp.clip(self.full_fractions(alpha), 0.0, 1.0)
