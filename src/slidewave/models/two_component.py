@@ -322,7 +322,10 @@ class Model:
         for _ in range(self.passes):
             # predictor: the step with the viscosity and wall friction of its start; the step is
             # then taken again with those of the predictor's end velocity and pressure. A lagged
-            # rheology pressure made the runout depend on dt (C4 96x40, CFL 0.5 vs 0.05: 4 %)
+            # rheology pressure made the runout depend on dt (C4 96x40, CFL 0.5 vs 0.05: 4 %).
+            # Extrapolating u and p linearly from the last two steps instead costs nothing and fixed
+            # CFL 0.5 (0.4 %) but broke small steps (CFL 0.05: runout -13 %), presumably by
+            # doubling step-to-step pressure noise (not measured)
             u_pred, _, _ = self.viscous(s, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
                                         tol=PREDICTOR_TOL, x0=u_pred)
             u_rheo, p_rheo, _ = self.project(s, alpha, u_pred, rho_face, geom, dt, tol=PREDICTOR_TOL)
