@@ -122,6 +122,11 @@ def test_c4_predicted_viscosity_takes_the_time_step_error_out_coarse(c4_coarse):
         s = c4_coarse(extra)
         assert s["status"] == "completed"
         runs[name] = s["probes"]["runout"]
+        pred = s["solver_iterations"]["predictor"]
+        # the predictor's solves are counted apart from the final ones; lagged, the friction
+        # wall's Picard pass still predicts the sliding speed with one viscous solve per step
+        assert pred["viscous"]["mean"] > 1.0
+        assert (pred["pressure"]["mean"] > 1.0) if "lagged" not in name else (pred["pressure"]["max"] == 0)
     print("C4 48x20, 0.5 s, runout m:", runs)
     ref = runs["predicted cfl 0.05"]
     assert abs(runs["predicted cfl 0.5"] / ref - 1.0) < 0.005

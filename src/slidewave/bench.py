@@ -101,7 +101,7 @@ def bench_case(cells, case_path: Path, warm_time: float = 0.1, repeats: int = 9,
     adv = jax.jit(model.advect)
     alpha, u_star, rho_face = adv(s, u, geom, dt)
     visc = jax.jit(model.viscous)
-    u_visc, eta, vinfo = visc(s, u, alpha, u_star, rho_face, geom, dt)
+    u_visc, eta, vinfo, _ = visc(s, u, alpha, u_star, rho_face, geom, dt)
     proj = jax.jit(model.project)
     t_adv = _median_time(adv, (s, u, geom, dt), repeats, batch)
     t_visc = _median_time(visc, (s, u, alpha, u_star, rho_face, geom, dt), repeats, batch)

@@ -282,23 +282,28 @@ def _state_from(arrays, ndim) -> State:
 class _Stats:
     def __init__(self):
         self.dts, self.p_iter, self.v_iter, self.cfl, self.vcfl = [], [], [], [], []
+        self.p_pred, self.v_pred = [], []  # iterations of the predicting solves
         self.t_step = 0.0
 
     def add(self, info):
         self.dts.append(float(info.dt))
         self.p_iter.append(int(info.p_iter))
         self.v_iter.append(int(info.v_iter))
+        self.p_pred.append(int(info.p_iter_pred))
+        self.v_pred.append(int(info.v_iter_pred))
         self.cfl.append(float(info.cfl))
         self.vcfl.append(float(info.visc_cfl))
 
     def to_meta(self):
         return {"dts": self.dts, "p_iter": self.p_iter, "v_iter": self.v_iter, "cfl": self.cfl, "vcfl": self.vcfl,
-                "t_step": self.t_step}
+                "p_pred": self.p_pred, "v_pred": self.v_pred, "t_step": self.t_step}
 
     @classmethod
     def from_meta(cls, m):
         s = cls()
         s.dts, s.p_iter, s.v_iter, s.cfl, s.vcfl = m["dts"], m["p_iter"], m["v_iter"], m["cfl"], m["vcfl"]
+        # checkpoints written before the predictor counts existed: those steps count 0
+        s.p_pred, s.v_pred = m.get("p_pred", [0] * len(s.dts)), m.get("v_pred", [0] * len(s.dts))
         s.t_step = m.get("t_step", 0.0)
         return s
 
@@ -564,6 +569,10 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
                          "max": int(np.max(stats.p_iter)) if stats.p_iter else None},
             "viscous": {"mean": float(np.mean(stats.v_iter)) if stats.v_iter else None,
                         "max": int(np.max(stats.v_iter)) if stats.v_iter else None},
+            # per step, the solves before the final ones: viscosity_passes predictors, or the
+            # first solve of the friction Picard pass
+            "predictor": {k: {"mean": float(np.mean(v)) if v else None, "max": int(np.max(v)) if v else None}
+                          for k, v in (("pressure", stats.p_pred), ("viscous", stats.v_pred))},
         },
         "volumes": {c: {"initial": float(vol0[k]), "final": float(vol1[k])} for k, c in enumerate(components)},
         "probes": pw.final_values(),

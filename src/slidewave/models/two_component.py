@@ -69,6 +69,10 @@ class StepInfo(NamedTuple):
     umax: jnp.ndarray
     cfl_after: jnp.ndarray  # dt * sum_d max|u_new_d| / h_d: the step's CFL with its result
     finite: jnp.ndarray
+    # CG iterations of the solves that only predict: the viscosity_passes predictors, or without
+    # them the first solve of the friction Picard pass (p_iter / v_iter count the final solves)
+    p_iter_pred: jnp.ndarray
+    v_iter_pred: jnp.ndarray
 
 
 @dataclass(frozen=True)
@@ -319,6 +323,7 @@ class Model:
         alpha, u_star, rho_face = self.advect(s, u, geom, dt)
         u_in = self.apply_inlets(u, t_new)
         u_rheo, p_rheo, u_pred = u_in, s.p, None
+        p_pred_it, v_pred_it = jnp.asarray(0), jnp.asarray(0)
         for _ in range(self.passes):
             # predictor: the step with the viscosity and wall friction of its start; the step is
             # then taken again with those of the predictor's end velocity and pressure. A lagged
@@ -326,10 +331,12 @@ class Model:
             # Extrapolating u and p linearly from the last two steps instead costs nothing and fixed
             # CFL 0.5 (0.4 %) but broke small steps (CFL 0.05: runout -13 %), presumably by
             # doubling step-to-step pressure noise (not measured)
-            u_pred, _, _ = self.viscous(s, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
-                                        tol=PREDICTOR_TOL, x0=u_pred)
-            u_rheo, p_rheo, _ = self.project(s, alpha, u_pred, rho_face, geom, dt, tol=PREDICTOR_TOL)
-        u_visc, eta, vinfo = self.viscous(s, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo, x0=u_pred)
+            u_pred, _, pv, pre = self.viscous(s, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
+                                              tol=PREDICTOR_TOL, x0=u_pred)
+            u_rheo, p_rheo, pp = self.project(s, alpha, u_pred, rho_face, geom, dt, tol=PREDICTOR_TOL)
+            v_pred_it, p_pred_it = v_pred_it + pv.iterations + pre, p_pred_it + pp.iterations
+        u_visc, eta, vinfo, pre = self.viscous(s, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo, x0=u_pred)
+        v_pred_it = v_pred_it + pre
         u_new, p_new, pinfo = self.project(s, alpha, u_visc, rho_face, geom, dt)
 
         conv, visc = self.cfl_numbers(u, self.density(alpha), eta, dt)
@@ -338,7 +345,8 @@ class Model:
         cfl_after = dt * sum(m / h for m, h in zip(umax_d, self.grid.dx))
         finite = jnp.isfinite(umax) & jnp.all(jnp.isfinite(p_new)) & jnp.all(jnp.isfinite(alpha))
         info = StepInfo(dt, conv, visc, pinfo.iterations, pinfo.residual, pinfo.converged,
-                        vinfo.iterations, vinfo.residual, vinfo.converged, umax, cfl_after, finite)
+                        vinfo.iterations, vinfo.residual, vinfo.converged, umax, cfl_after, finite,
+                        p_pred_it, v_pred_it)
         return State(t_new, s.step + 1, dt_target, u_new, p_new, alpha), info
 
     def advect(self, s: State, u, geom: Geometry, dt):
@@ -369,7 +377,10 @@ class Model:
 
         ``u_rheo``, ``p_rheo``: the velocity and pressure the viscosity and the wall friction are
         evaluated at (default ``u`` and ``s.p``, the step's start); ``tol``: the solve's relative
-        residual (default ``viscous_tol``); ``x0``: the first guess (default ``u_star``)."""
+        residual (default ``viscous_tol``); ``x0``: the first guess (default ``u_star``).
+
+        Returns (u, eta, info of the last solve, CG iterations of a friction Picard pass' first
+        solve: 0 without one)."""
         g, phys = self.grid, self.phys
         u_rheo = u if u_rheo is None else u_rheo
         p_rheo = s.p if p_rheo is None else p_rheo
@@ -410,12 +421,14 @@ class Model:
         u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_star if x0 is None else x0,
                                           atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac,
                                           shear_inv=geom.shear_inv, tol=tol)
+        pre = jnp.asarray(0)
         if picard:  # one Picard pass: friction from the new sliding speed (O(dt^2) lag)
+            pre = vinfo.iterations
             drag = _add_drag(self.wall_drag(u_visc, p_rheo, alpha), embedded)
             u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_visc,
                                               atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac,
                                               shear_inv=geom.shear_inv)
-        return u_visc, eta, vinfo
+        return u_visc, eta, vinfo, pre
 
     def embedded_wall_drag(self, eta, geom: Geometry):
         """Implicit no-slip shear of embedded walls per face (kg/s): eta_f x wall_coef, eta_f
