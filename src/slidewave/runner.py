@@ -279,6 +279,11 @@ def _state_from(arrays, ndim) -> State:
                  jnp.asarray(arrays["alpha"]))
 
 
+def _iteration_stats(counts):
+    """{"mean", "max"} of per-step CG iteration counts (None for a run without steps)."""
+    return {"mean": float(np.mean(counts)) if counts else None, "max": int(np.max(counts)) if counts else None}
+
+
 class _Stats:
     def __init__(self):
         self.dts, self.p_iter, self.v_iter, self.cfl, self.vcfl = [], [], [], [], []
@@ -565,14 +570,11 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
         "viscous_cfl": {"max": float(np.max(stats.vcfl)) if stats.vcfl else None,
                         "mean": float(np.mean(stats.vcfl)) if stats.vcfl else None},
         "solver_iterations": {
-            "pressure": {"mean": float(np.mean(stats.p_iter)) if stats.p_iter else None,
-                         "max": int(np.max(stats.p_iter)) if stats.p_iter else None},
-            "viscous": {"mean": float(np.mean(stats.v_iter)) if stats.v_iter else None,
-                        "max": int(np.max(stats.v_iter)) if stats.v_iter else None},
+            "pressure": _iteration_stats(stats.p_iter),
+            "viscous": _iteration_stats(stats.v_iter),
             # per step, the solves before the final ones: viscosity_passes predictors, or the
             # first solve of the friction Picard pass
-            "predictor": {k: {"mean": float(np.mean(v)) if v else None, "max": int(np.max(v)) if v else None}
-                          for k, v in (("pressure", stats.p_pred), ("viscous", stats.v_pred))},
+            "predictor": {"pressure": _iteration_stats(stats.p_pred), "viscous": _iteration_stats(stats.v_pred)},
         },
         "volumes": {c: {"initial": float(vol0[k]), "final": float(vol1[k])} for k, c in enumerate(components)},
         "probes": pw.final_values(),
