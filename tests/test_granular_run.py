@@ -112,10 +112,10 @@ def test_c4_predicted_viscosity_takes_the_time_step_error_out_coarse(c4_coarse):
     """C4 48x20 for 0.5 s: with the granular viscosity and wall friction of the step's start
     (``time.viscosity_passes = 0``, lagged) the runout at CFL 0.5 is 0.3652 m against 0.3607 m at
     CFL 0.05 (1.2 %; 96x40: 4 %, validation/collapses_viscosity_passes.md); most of that is the lag
-    of the rheology's pressure. With the default ``time.viscosity_passes = 1`` (the viscosity of a
-    predictor step's end velocity and pressure) it is 0.3590 vs 0.3595 m (0.13 %). Asserted:
-    < 0.5 % with the predictor, and the lagged CFL 0.5 run > 1 % away from the same reference (so
-    the predictor is what closes the gap)."""
+    of the rheology's pressure. With the default ``time.viscosity_passes = 1`` (viscosity, wall
+    friction and momentum pressure gradient of a predictor step's end) it is 0.3613 vs 0.3607 m
+    (0.17 %). Asserted: < 0.5 % with the predictor, and the lagged CFL 0.5 run > 1 % away from the
+    same reference (so the predictor is what closes the gap)."""
     runs = {}
     for name, extra in (("lagged cfl 0.5", ["time.viscosity_passes=0"]), ("predicted cfl 0.5", []),
                         ("predicted cfl 0.05", ["time.cfl=0.05"])):
@@ -131,6 +131,27 @@ def test_c4_predicted_viscosity_takes_the_time_step_error_out_coarse(c4_coarse):
     ref = runs["predicted cfl 0.05"]
     assert abs(runs["predicted cfl 0.5"] / ref - 1.0) < 0.005
     assert abs(runs["lagged cfl 0.5"] / ref - 1.0) > 0.01
+
+
+@pytest.mark.validation
+def test_c4_predictor_at_cfl_half_matches_the_converged_time_step(tmp_path):
+    """C4 48x20 to 0.8 s (the example's end) at CFL 0.5 against CFL 0.005 (12864 steps, ~3 min):
+    the reference is converged in time (the thesis-style viscous CFL 1 step gave 0.3620 m).
+    Measured 0.3614 vs 0.3619 m (0.14 %). When the predictor fed only the rheology and the
+    final solve kept the step's starting pressure gradient, CFL 0.5 / 0.05 / 0.005 ran out to
+    0.3592 / 0.3596 / 0.3619 m: 0.75 % short, hidden between CFL 0.5 and 0.05. Asserted < 0.3 %,
+    and that the lagged step (0 passes) is > 0.5 % away."""
+    runout = {}
+    for name, extra in (("cfl 0.5", []), ("cfl 0.005", ["time.cfl=0.005"]),
+                        ("lagged cfl 0.5", ["time.viscosity_passes=0"])):
+        case = load_case(examples_dir() / "balmforth_kerswell.toml", ["domain.cells=[48,20]"] + extra)
+        s = run_case(case, tmp_path / name.replace(" ", "_"), progress=False)
+        assert s["status"] == "completed"
+        runout[name] = s["probes"]["runout"]
+    print("C4 48x20, 0.8 s, runout m:", runout)
+    ref = runout["cfl 0.005"]
+    assert abs(runout["cfl 0.5"] / ref - 1.0) < 0.003
+    assert abs(runout["lagged cfl 0.5"] / ref - 1.0) > 0.005
 
 
 def bagnold_profile(z, h, tan_theta, g_normal, mu1, mu2, I0, d):

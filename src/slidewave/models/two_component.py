@@ -325,19 +325,26 @@ class Model:
         u_rheo, p_rheo, u_pred = u_in, s.p, None
         p_pred_it, v_pred_it = jnp.asarray(0), jnp.asarray(0)
         for _ in range(self.passes):
-            # predictor: the step with the viscosity and wall friction of its start; the step is
-            # then taken again with those of the predictor's end velocity and pressure. A lagged
-            # rheology pressure made the runout depend on dt (C4 96x40, CFL 0.5 vs 0.05: 4 %).
-            # Extrapolating u and p linearly from the last two steps instead costs nothing and fixed
-            # CFL 0.5 (0.4 %) but broke small steps (CFL 0.05: runout -13 %), presumably by
-            # doubling step-to-step pressure noise (not measured)
-            u_pred, _, pv, pre = self.viscous(s, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
+            # predictor: the step with the viscosity, wall friction and pressure gradient of its
+            # start; the step is then taken again with those of the predictor's end velocity and
+            # pressure. A lagged rheology pressure made the runout depend on dt (C4 96x40, CFL 0.5
+            # vs 0.05: 4 %). Extrapolating u and p linearly from the last two steps instead costs
+            # nothing and fixed CFL 0.5 (0.4 %) but broke small steps (CFL 0.05: runout -13 %),
+            # presumably by doubling step-to-step pressure noise (not measured)
+            s_k = s._replace(p=p_rheo)
+            u_pred, _, pv, pre = self.viscous(s_k, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
                                               tol=PREDICTOR_TOL, x0=u_pred)
-            u_rheo, p_rheo, pp = self.project(s, alpha, u_pred, rho_face, geom, dt, tol=PREDICTOR_TOL)
+            u_rheo, p_rheo, pp = self.project(s_k, alpha, u_pred, rho_face, geom, dt, tol=PREDICTOR_TOL)
             v_pred_it, p_pred_it = v_pred_it + pv.iterations + pre, p_pred_it + pp.iterations
-        u_visc, eta, vinfo, pre = self.viscous(s, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo, x0=u_pred)
+        # the final solve's momentum takes the predicted pressure's gradient too, and the projection
+        # corrects from that pressure (one base for p and its increment: an increment on the old
+        # pressure with the new gradient ran C4 48x20 out 5 % short). With only the rheology
+        # predicted, C4 48x20 ran out 0.3592 / 0.3596 / 0.3619 m at CFL 0.5 / 0.05 / 0.005
+        s_fin = s._replace(p=p_rheo)
+        u_visc, eta, vinfo, pre = self.viscous(s_fin, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
+                                               x0=u_pred)
         v_pred_it = v_pred_it + pre
-        u_new, p_new, pinfo = self.project(s, alpha, u_visc, rho_face, geom, dt)
+        u_new, p_new, pinfo = self.project(s_fin, alpha, u_visc, rho_face, geom, dt)
 
         conv, visc = self.cfl_numbers(u, self.density(alpha), eta, dt)
         umax_d = [jnp.max(jnp.abs(x)) for x in u_new]
@@ -373,7 +380,7 @@ class Model:
 
     def viscous(self, s: State, u, alpha, u_star, rho_face, geom: Geometry, dt, u_rheo=None, p_rheo=None, tol=None,
                 x0=None):
-        """Backward-Euler viscous stress with gravity and the old pressure gradient (coupled, SPD).
+        """Backward-Euler viscous stress with gravity and the gradient of ``s.p`` (coupled, SPD).
 
         ``u_rheo``, ``p_rheo``: the velocity and pressure the viscosity and the wall friction are
         evaluated at (default ``u`` and ``s.p``, the step's start); ``tol``: the solve's relative
