@@ -41,6 +41,7 @@ from slidewave.analysis.profile import (film_free_difference, on_ref_columns, pi
 from slidewave.io.atomic import atomic_write_text
 from slidewave.io.case import Physics, Time, load_case
 from slidewave.io.vtk import read_pvd, read_vtr
+from slidewave.models.two_component import PREDICTOR_TOL
 from slidewave.runner import run_case
 
 HERE = Path(__file__).parent
@@ -583,13 +584,13 @@ def timestep():
 
 def viscosity_passes():
     """The time-step pairs again with other ``time.viscosity_passes``: 0 takes the granular
-    viscosity and wall friction at the step's start (lagged), the default 1 and 2 at a predictor
-    step's end velocity and pressure."""
+    viscosity, wall friction and momentum pressure gradient at the step's start (lagged), the
+    default 1 and 2 at a predictor step's end velocity and pressure."""
     sec = Section("Time step and the predicted viscosity (time.viscosity_passes)", ["run"] + PAIR_COLS,
                   notes=[PAIR_NOTE, "With time.viscosity_passes = N (default 1) each step is first taken N times as a "
-                         "predictor (loose tolerance 1e-7), and the granular viscosity and wall friction of the final "
-                         "solve come from the last predictor's velocity and pressure; N = 0 takes them at the step's "
-                         "start (lagged)."])
+                         f"predictor (loose tolerance {PREDICTOR_TOL:g}), and the granular viscosity, wall friction and pressure gradient "
+                         "of the final solve come from the last predictor's velocity and pressure (the final projection "
+                         "corrects from that pressure); N = 0 takes them at the step's start (lagged)."])
     c4, a05 = G("coarse_c4"), G("coarse_a05")
     vp = lambda n: [f"time.viscosity_passes={n}"]  # noqa: E731
     default = (c4_run(c4), crit_run("a05", a05))
@@ -608,7 +609,7 @@ def viscosity_passes():
         solves = lambda k: (k + 1) if k else (2 if friction else 1)  # noqa: E731 -- lagged: the friction Picard pass
         sec.claims.append(Claim(f"{label}: cost at CFL 0.5 against the default",
                                 f"solves per step: viscous {solves(n)} / {solves(n0)}, pressure {n + 1} / {n0 + 1} "
-                                f"(predictors at tolerance 1e-7, warm-started"
+                                f"(predictors at tolerance {PREDICTOR_TOL:g}, warm-started"
                                 f"{'; the lagged run solves twice for its wall friction' if friction and not n else ''}); "
                                 f"final viscous solve {vit(a):.1f} / {vit(base):.1f} CG iterations; steps {a.s['steps']} / "
                                 f"{base.s['steps']}; wall {a.s['wall_time_s']:.0f} / {base.s['wall_time_s']:.0f} s, not "
@@ -650,17 +651,19 @@ def thesis_mode():
                                 f"{pct(ff)} where both piles are >= 1.5 cells thick; the largest at x = {x:.3f} m, z_s "
                                 f"{1000 * z_a:.1f} mm by default, {1000 * (z_a + dz):.1f} mm with viscous CFL 1)",
                                 "< 1 %", d[0] < 0.01))
-    # is the default's difference a time-step error that shrinks with dt? C4 at CFL 0.05 in between
-    a, b = pairs[0][1], pairs[0][2]
-    mid = c4_run(G("thesis_c4"), "cfl0.05" + t, end + ["time.cfl=0.05"])
-    (pa, pb), pm = profiles[0], profile(mid)
-    dz = [shape_difference(p, pb, 0.1)[0] for p in (pa, pm)]
-    ff = [film_free_difference(p, pb, 0.1, film(b)) for p in (pa, pm)]
-    sec.claims.append(Claim("C4: CFL 0.5 / CFL 0.05 against viscous CFL 1",
-                            f"mean dt {a.s['dt']['mean']:.3g} / {mid.s['dt']['mean']:.3g} / {b.s['dt']['mean']:.3g} s; runout "
-                            f"{f3(a.probe['runout'])} / {f3(mid.probe['runout'])} / {f3(b.probe['runout'])} m; max dz/h0 against the "
-                            f"viscous-CFL-1 pile {pct(dz[0])} / {pct(dz[1])} ({pct(ff[0])} / {pct(ff[1])} where both are >= 1.5 cells thick)",
-                            "report (does the difference shrink as dt does?)", None))
+    # is the default's difference a time-step error that shrinks with dt? CFL 0.05 and 0.005 in between
+    mids = {"C4": lambda c: c4_run(G("thesis_c4"), f"cfl{c}" + t, end + [f"time.cfl={c}"]),
+            "a05 DP": lambda c: crit_run("a05", G("thesis_a05"), "DP", [f"time.cfl={c}"], f"_cfl{c}")}
+    for (label, a, b), (pa, pb) in zip(pairs, profiles):
+        mid = [mids[label](c) for c in (0.05, 0.005)]
+        runs, profs = [a] + mid, [pa] + [profile(m) for m in mid]
+        dz = [shape_difference(p, pb, 0.1)[0] for p in profs]
+        ff = [film_free_difference(p, pb, 0.1, film(b)) for p in profs]
+        sec.claims.append(Claim(f"{label}: CFL 0.5 / 0.05 / 0.005 against viscous CFL 1",
+                                "mean dt " + " / ".join(f"{r.s['dt']['mean']:.3g}" for r in runs + [b]) + " s; runout "
+                                + " / ".join(f3(r.probe["runout"]) for r in runs + [b]) + " m; max dz/h0 against the "
+                                "viscous-CFL-1 pile " + " / ".join(pct(x) for x in dz) + " (" + " / ".join(pct(x) for x in ff)
+                                + " where both are >= 1.5 cells thick)", "report (does the difference shrink as dt does?)", None))
     plot_profiles("thesis_mode", [(r.name, p, {}) for (_, a, b), pp in zip(pairs, profiles) for r, p in zip((a, b), pp)],
                   "viscous CFL 1 vs default")
     return sec

@@ -123,7 +123,13 @@ def edge_mean(edge_viscosity: str, granular: bool) -> str:
     return edge_viscosity
 
 
-PREDICTOR_TOL = 1e-7  # relative residual of solves that only predict the viscosity's velocity and pressure
+# relative residual of the viscosity_passes predictors' solves: their velocity and pressure only
+# feed the final solve's viscosity, friction and pressure gradient, and the final projection
+# corrects any pressure error. C4 96x40 at 1e-7 / 1e-5 / 1e-4 / 1e-3: predictor CG iterations
+# per step 26.8 / 13.5 / 6.9 / 2.5 (viscous) and 5.8 / 4.1 / 3.2 / 2.7 (pressure), runout
+# 0.404023 / 0.404023 / 0.404022 / 0.404156 m, the final solves' iterations unchanged
+PREDICTOR_TOL = 1e-4
+PICARD_TOL = 1e-7  # the same for the first solve of the lagged friction Picard pass (below)
 
 
 def _add_drag(a, b):
@@ -422,7 +428,7 @@ class Model:
         # relative (1e-5: 4, 4e-8)
         picard = self.frictions and not self.passes
         if tol is None:
-            tol = max(self.num.viscous_tol, PREDICTOR_TOL) if picard else None
+            tol = max(self.num.viscous_tol, PICARD_TOL) if picard else None
         else:
             tol = max(self.num.viscous_tol, tol)
         u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_star if x0 is None else x0,
