@@ -200,9 +200,12 @@ def test_bench_case_reports_the_contract_keys():
 
     r = bench_case((64, 32), examples_dir() / "dam_break.toml", warm_time=0.01, repeats=3, batch=2)
     for key in ("cells", "ncells", "compile_s", "step_s", "cell_steps_per_s", "step_best_s",
-                "cell_steps_per_s_best", "advect_s", "viscous_s", "pressure_s", "pressure_iterations",
-                "viscous_iterations", "dt_s", "warm_steps", "host_steal_fraction"):
+                "cell_steps_per_s_best", "advect_s", "predictor_s", "viscous_s", "pressure_s", "pressure_iterations",
+                "viscous_iterations", "predictor_pressure_iterations", "predictor_viscous_iterations", "dt_s",
+                "warm_steps", "host_steal_fraction"):
         assert key in r
+    # Newtonian: no predictor steps
+    assert r["predictor_s"] == 0.0 and r["predictor_pressure_iterations"] == r["predictor_viscous_iterations"] == 0
     assert r["host_steal_fraction"] is None or 0.0 <= r["host_steal_fraction"] <= 1.0
     assert r["ncells"] == 64 * 32 and r["warm_steps"] > 0
     assert 0 < r["step_best_s"] <= r["step_s"]
@@ -211,6 +214,10 @@ def test_bench_case_reports_the_contract_keys():
     # any case at its own cell counts (no dam-break domain override): the test tank at 128x64
     own = bench_case(None, CASES / "dam_break.toml", warm_time=0.01, repeats=1, batch=1, overrides=())
     assert own["cells"] == [128, 64] and own["ncells"] == 128 * 64
+    # a granular case: the predictor is timed as a phase of its own and its CG iterations counted
+    c4 = bench_case((48, 20), examples_dir() / "balmforth_kerswell.toml", warm_time=0.01, repeats=1, batch=1,
+                    overrides=())
+    assert c4["predictor_s"] > 0 and c4["predictor_pressure_iterations"] > 0 and c4["predictor_viscous_iterations"] > 0
 
 
 def _leaf_keys(d, pre=""):

@@ -2,7 +2,8 @@
 
 For each grid: compile time of the whole step (apart from running), median wall time per step
 over batches of steps from a moving state (t = 0.1 s, the collapse under way), the same for
-the three phases (advection = VOF + momentum, viscous solve, pressure solve), the CG
+the phases (advection = VOF + momentum, the predictor steps of granular cases, the final viscous
+solve and the final pressure solve, from the predictor's state), the CG
 iterations, and cell-steps per second. Medians over several batches, because these machines
 are shared and noisy; the best batch of the whole step is reported beside the median, and the
 share of CPU time stolen by the hypervisor during the timing (``host_steal_fraction``, Linux).
@@ -97,21 +98,28 @@ def bench_case(cells, case_path: Path, warm_time: float = 0.1, repeats: int = 9,
     s1, info = compiled(s, geom, jnp.asarray(10.0))
     # phases, each compiled on its own from the same state
     dt = info.dt
-    u = model.apply_inlets(s.u, s.t)
     adv = jax.jit(model.advect)
-    alpha, u_star, rho_face = adv(s, u, geom, dt)
+    alpha, u_star, rho_face = adv(s, s.u, geom, dt)
+    u = model.apply_inlets(s.u, s.t + dt)
+    # granular cases: the viscosity_passes predictors, and the final solves from their state
+    pred = jax.jit(model.predict)
+    u_rheo, p_rheo, u_pred, _, _ = pred(s, u, alpha, u_star, rho_face, geom, dt)
+    s_fin = s._replace(p=p_rheo)
     visc = jax.jit(model.viscous)
-    u_visc, eta, vinfo, _ = visc(s, u, alpha, u_star, rho_face, geom, dt)
+    u_visc, eta, vinfo, _ = visc(s_fin, u, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo, x0=u_pred)
     proj = jax.jit(model.project)
-    t_adv = _median_time(adv, (s, u, geom, dt), repeats, batch)
-    t_visc = _median_time(visc, (s, u, alpha, u_star, rho_face, geom, dt), repeats, batch)
-    t_proj = _median_time(proj, (s, alpha, u_visc, rho_face, geom, dt), repeats, batch)
+    t_adv = _median_time(adv, (s, s.u, geom, dt), repeats, batch)
+    t_pred = _median_time(pred, (s, u, alpha, u_star, rho_face, geom, dt), repeats, batch) if model.passes else 0.0
+    t_visc = _median_time(lambda *a: visc(*a, x0=u_pred), (s_fin, u, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo),
+                          repeats, batch)
+    t_proj = _median_time(proj, (s_fin, alpha, u_visc, rho_face, geom, dt), repeats, batch)
     n = model.grid.ncells
     return {
         "cells": list(cells), "ncells": n, "compile_s": compile_s, "step_s": t_step,
         "cell_steps_per_s": n / t_step, "step_best_s": t_best, "cell_steps_per_s_best": n / t_best,
-        "advect_s": t_adv, "viscous_s": t_visc, "pressure_s": t_proj,
+        "advect_s": t_adv, "predictor_s": t_pred, "viscous_s": t_visc, "pressure_s": t_proj,
         "pressure_iterations": int(info.p_iter), "viscous_iterations": int(info.v_iter),
+        "predictor_pressure_iterations": int(info.p_iter_pred), "predictor_viscous_iterations": int(info.v_iter_pred),
         "dt_s": float(info.dt), "warm_steps": nsteps,
         "host_steal_fraction": steal,  # during the whole-step timing; None off Linux
     }
@@ -142,13 +150,16 @@ def main(quick: bool = False, json_out: Path | None = None, case: Path | None = 
         rows.append(r)
         console.print(f"  {'x'.join(map(str, r['cells']))}: {r['cell_steps_per_s']:.3g} cell-steps/s")
     t = Table(title=f"{title}, median per step (best batch beside it)")
-    for col in ("cells", "cell-steps/s", "step ms", "best step ms", "advect ms", "viscous ms", "pressure ms",
-                "CG it p/v", "compile s", "steal %"):
+    predicted = any(r["predictor_s"] > 0 for r in rows)
+    for col in ("cells", "cell-steps/s", "step ms", "best step ms", "advect ms") + (("predictor ms",) if predicted else ()) + (
+            "viscous ms", "pressure ms", "CG it p/v") + (("predictor CG it p/v",) if predicted else ()) + ("compile s", "steal %"):
         t.add_column(col)
     for r in rows:
+        pm = (f"{1e3 * r['predictor_s']:.2f}",) if predicted else ()
+        pit = (f"{r['predictor_pressure_iterations']}/{r['predictor_viscous_iterations']}",) if predicted else ()
         t.add_row("x".join(map(str, r["cells"])), f"{r['cell_steps_per_s']:.3g}", f"{1e3 * r['step_s']:.2f}", f"{1e3 * r['step_best_s']:.2f}",
-                  f"{1e3 * r['advect_s']:.2f}", f"{1e3 * r['viscous_s']:.2f}", f"{1e3 * r['pressure_s']:.2f}",
-                  f"{r['pressure_iterations']}/{r['viscous_iterations']}", f"{r['compile_s']:.1f}",
+                  f"{1e3 * r['advect_s']:.2f}", *pm, f"{1e3 * r['viscous_s']:.2f}", f"{1e3 * r['pressure_s']:.2f}",
+                  f"{r['pressure_iterations']}/{r['viscous_iterations']}", *pit, f"{r['compile_s']:.1f}",
                   "-" if r["host_steal_fraction"] is None else f"{100 * r['host_steal_fraction']:.0f}")
     console.print(t)
     stolen = [r["host_steal_fraction"] for r in rows if r["host_steal_fraction"] is not None]

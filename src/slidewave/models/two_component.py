@@ -328,20 +328,7 @@ class Model:
         u = s.u
         alpha, u_star, rho_face = self.advect(s, u, geom, dt)
         u_in = self.apply_inlets(u, t_new)
-        u_rheo, p_rheo, u_pred = u_in, s.p, None
-        p_pred_it, v_pred_it = jnp.asarray(0), jnp.asarray(0)
-        for _ in range(self.passes):
-            # predictor: the step with the viscosity, wall friction and pressure gradient of its
-            # start; the step is then taken again with those of the predictor's end velocity and
-            # pressure. A lagged rheology pressure made the runout depend on dt (C4 96x40, CFL 0.5
-            # vs 0.05: 4 %). Extrapolating u and p linearly from the last two steps instead costs
-            # nothing and fixed CFL 0.5 (0.4 %) but broke small steps (CFL 0.05: runout -13 %),
-            # presumably by doubling step-to-step pressure noise (not measured)
-            s_k = s._replace(p=p_rheo)
-            u_pred, _, pv, pre = self.viscous(s_k, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
-                                              tol=PREDICTOR_TOL, x0=u_pred)
-            u_rheo, p_rheo, pp = self.project(s_k, alpha, u_pred, rho_face, geom, dt, tol=PREDICTOR_TOL)
-            v_pred_it, p_pred_it = v_pred_it + pv.iterations + pre, p_pred_it + pp.iterations
+        u_rheo, p_rheo, u_pred, p_pred_it, v_pred_it = self.predict(s, u_in, alpha, u_star, rho_face, geom, dt)
         # the final solve's momentum takes the predicted pressure's gradient too, and the projection
         # corrects from that pressure (one base for p and its increment: an increment on the old
         # pressure with the new gradient ran C4 48x20 out 5 % short). With only the rheology
@@ -361,6 +348,28 @@ class Model:
                         vinfo.iterations, vinfo.residual, vinfo.converged, umax, cfl_after, finite,
                         p_pred_it, v_pred_it)
         return State(t_new, s.step + 1, dt_target, u_new, p_new, alpha), info
+
+    def predict(self, s: State, u_in, alpha, u_star, rho_face, geom: Geometry, dt):
+        """The ``viscosity_passes`` predictor steps (none for Newtonian cases or 0 passes).
+
+        Each takes the step with the viscosity, wall friction and pressure gradient of the last
+        estimate (first: the step's start) at tolerance PREDICTOR_TOL. Returns (u_rheo, p_rheo,
+        u_pred, pressure CG iterations, viscous CG iterations): the velocity (m/s) and pressure
+        (Pa) the final solve's rheology, friction and pressure gradient are taken at, the last
+        predictor's unprojected velocity (the final solve's first guess; None without passes)."""
+        u_rheo, p_rheo, u_pred = u_in, s.p, None
+        p_it, v_it = jnp.asarray(0), jnp.asarray(0)
+        for _ in range(self.passes):
+            # A lagged rheology pressure made the runout depend on dt (C4 96x40, CFL 0.5 vs 0.05:
+            # 4 %). Extrapolating u and p linearly from the last two steps instead costs nothing and
+            # fixed CFL 0.5 (0.4 %) but broke small steps (CFL 0.05: runout -13 %), presumably by
+            # doubling step-to-step pressure noise (not measured)
+            s_k = s._replace(p=p_rheo)
+            u_pred, _, pv, pre = self.viscous(s_k, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
+                                              tol=PREDICTOR_TOL, x0=u_pred)
+            u_rheo, p_rheo, pp = self.project(s_k, alpha, u_pred, rho_face, geom, dt, tol=PREDICTOR_TOL)
+            v_it, p_it = v_it + pv.iterations + pre, p_it + pp.iterations
+        return u_rheo, p_rheo, u_pred, p_it, v_it
 
     def advect(self, s: State, u, geom: Geometry, dt):
         """Geometric VOF transport, then momentum with the same mass fluxes.
