@@ -137,7 +137,7 @@ def test_c4_predicted_viscosity_takes_the_time_step_error_out_coarse(c4_coarse):
 def test_c4_predictor_at_cfl_half_matches_the_converged_time_step(tmp_path):
     """C4 48x20 to 0.8 s (the example's end) at CFL 0.5 against CFL 0.005 (12864 steps, ~3 min):
     the reference is converged in time (the thesis-style viscous CFL 1 step gave 0.3620 m).
-    Measured 0.3614 vs 0.3619 m (0.14 %). When the predictor fed only the rheology and the
+    Measured 0.3614 vs 0.3620 m (0.15 %). When the predictor fed only the rheology and the
     final solve kept the step's starting pressure gradient, CFL 0.5 / 0.05 / 0.005 ran out to
     0.3592 / 0.3596 / 0.3619 m: 0.75 % short, hidden between CFL 0.5 and 0.05. Asserted < 0.3 %,
     and that the lagged step (0 passes) is > 0.5 % away."""

@@ -127,7 +127,8 @@ def edge_mean(edge_viscosity: str, granular: bool) -> str:
 # feed the final solve's viscosity, friction and pressure gradient, and the final projection
 # corrects any pressure error. C4 96x40 at 1e-7 / 1e-5 / 1e-4 / 1e-3: predictor CG iterations
 # per step 26.8 / 13.5 / 6.9 / 2.5 (viscous) and 5.8 / 4.1 / 3.2 / 2.7 (pressure), runout
-# 0.404023 / 0.404023 / 0.404022 / 0.404156 m, the final solves' iterations unchanged
+# 0.404023 / 0.404023 / 0.404022 / 0.404156 m, the final solves' iterations unchanged; at CFL
+# 0.05, 1e-7 / 1e-4: runout 0.40015 / 0.40040 m (predictor viscous iterations 11.0 / 2.6)
 PREDICTOR_TOL = 1e-4
 PICARD_TOL = 1e-7  # the same for the first solve of the lagged friction Picard pass (below)
 
