@@ -9,7 +9,9 @@ from slidewave.io.case import load_case
 from slidewave.runner import run_case
 
 
-C4_03 = ["time.end=0.3", "output.every=0.3"]
+# the predictor solves tight: at the default 1e-4 the 2D and 3D multigrid-preconditioned CGs stop
+# at different inexact iterates, and the 3D run below is compared with the 2D one to 1e-9 m
+C4_03 = ["time.end=0.3", "output.every=0.3", "solver.predictor_tol=1e-7"]
 
 
 @pytest.fixture(scope="module")

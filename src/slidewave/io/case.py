@@ -575,6 +575,8 @@ class Solver(_Model):
     tol: float = Field(1e-9, gt=0, lt=1e-3, description="relative CG residual, 0 < tol < 1e-3")
     max_iter: int = Field(300, gt=0, description="integer > 0")
     viscous_tol: float = Field(1e-9, gt=0, lt=1e-3, description="0 < viscous_tol < 1e-3; default: tol")
+    predictor_tol: float = Field(1e-4, gt=0, lt=1.0, description="0 < predictor_tol < 1: relative CG residual of "
+                                 "the time.viscosity_passes predictor solves (never below tol / viscous_tol)")
     preconditioner: Literal["float32", "float64"] = Field(
         "float32", description="float32 or float64: precision of the multigrid V-cycles inside the float64 "
                                "CGs (pressure and viscous; float32 is faster at the same accuracy)")

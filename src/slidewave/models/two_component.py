@@ -113,6 +113,7 @@ class Numerics:
     limiter: str = "van_leer"
     preconditioner: str = "float32"  # precision of the multigrid V-cycles (the CGs are float64)
     viscosity_passes: int = 1  # predictor steps that the granular viscosity and friction are taken from
+    predictor_tol: float = 1e-4  # relative residual of the predictor solves (see PREDICTOR_TOL)
 
 
 def edge_mean(edge_viscosity: str, granular: bool) -> str:
@@ -123,13 +124,13 @@ def edge_mean(edge_viscosity: str, granular: bool) -> str:
     return edge_viscosity
 
 
-# relative residual of the viscosity_passes predictors' solves: their velocity and pressure only
-# feed the final solve's viscosity, friction and pressure gradient, and the final projection
-# corrects any pressure error. C4 96x40 at 1e-7 / 1e-5 / 1e-4 / 1e-3: predictor CG iterations
+# default relative residual of the viscosity_passes predictors' solves (solver.predictor_tol):
+# their velocity and pressure only feed the final solve's viscosity, friction and pressure
+# gradient, and the final projection corrects any pressure error. C4 96x40 at 1e-7 / 1e-5 / 1e-4 / 1e-3: predictor CG iterations
 # per step 26.8 / 13.5 / 6.9 / 2.5 (viscous) and 5.8 / 4.1 / 3.2 / 2.7 (pressure), runout
 # 0.404023 / 0.404023 / 0.404022 / 0.404156 m, the final solves' iterations unchanged; at CFL
 # 0.05, 1e-7 / 1e-4: runout 0.40015 / 0.40040 m (predictor viscous iterations 11.0 / 2.6)
-PREDICTOR_TOL = 1e-4
+PREDICTOR_TOL = Numerics.predictor_tol  # 1e-4
 PICARD_TOL = 1e-7  # the same for the first solve of the lagged friction Picard pass (below)
 
 
@@ -354,7 +355,7 @@ class Model:
         """The ``viscosity_passes`` predictor steps (none for Newtonian cases or 0 passes).
 
         Each takes the step with the viscosity, wall friction and pressure gradient of the last
-        estimate (first: the step's start) at tolerance PREDICTOR_TOL. Returns (u_rheo, p_rheo,
+        estimate (first: the step's start) at tolerance ``predictor_tol``. Returns (u_rheo, p_rheo,
         u_pred, pressure CG iterations, viscous CG iterations): the velocity (m/s) and pressure
         (Pa) the final solve's rheology, friction and pressure gradient are taken at, the last
         predictor's unprojected velocity (the final solve's first guess; None without passes)."""
@@ -367,8 +368,8 @@ class Model:
             # doubling step-to-step pressure noise (not measured)
             s_k = s._replace(p=p_rheo)
             u_pred, _, pv, pre = self.viscous(s_k, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
-                                              tol=PREDICTOR_TOL, x0=u_pred)
-            u_rheo, p_rheo, pp = self.project(s_k, alpha, u_pred, rho_face, geom, dt, tol=PREDICTOR_TOL)
+                                              tol=self.num.predictor_tol, x0=u_pred)
+            u_rheo, p_rheo, pp = self.project(s_k, alpha, u_pred, rho_face, geom, dt, tol=self.num.predictor_tol)
             v_it, p_it = v_it + pv.iterations + pre, p_it + pp.iterations
         return u_rheo, p_rheo, u_pred, p_it, v_it
 
