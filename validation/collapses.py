@@ -148,8 +148,11 @@ def run(name, key, overrides=()) -> Run:
     return RUNS[name]
 
 
-# fields added to the case format whose default reproduces the runs made before they existed
-NEUTRAL_NEW_FIELDS = ("viscosity_passes = 0",)
+# fields added to the case format whose default reproduces the runs made before they existed.
+# predictor_tol = 0.0001 does so for lagged runs (no predictor) and for runs made since the 1e-4
+# default (2026-12-17, commit "predictor solves at relative residual 1e-4"); older runs with
+# predictor passes also predate the predicted pressure gradient and must not be reused (--force)
+NEUTRAL_NEW_FIELDS = ("viscosity_passes = 0", "predictor_tol = 0.0001")
 
 
 def same_case(path, case) -> bool:
