@@ -41,7 +41,6 @@ from slidewave.analysis.profile import (film_free_difference, on_ref_columns, pi
 from slidewave.io.atomic import atomic_write_text
 from slidewave.io.case import Physics, Time, load_case
 from slidewave.io.vtk import read_pvd, read_vtr
-from slidewave.models.two_component import PREDICTOR_TOL
 from slidewave.runner import run_case
 
 HERE = Path(__file__).parent
@@ -590,13 +589,15 @@ def viscosity_passes():
     viscosity, wall friction and momentum pressure gradient at the step's start (lagged), the
     default 1 and 2 at a predictor step's end velocity and pressure."""
     sec = Section("Time step and the predicted viscosity (time.viscosity_passes)", ["run"] + PAIR_COLS,
-                  notes=[PAIR_NOTE, "With time.viscosity_passes = N (default 1) each step is first taken N times as a "
-                         f"predictor (loose tolerance {PREDICTOR_TOL:g}), and the granular viscosity, wall friction and pressure gradient "
-                         "of the final solve come from the last predictor's velocity and pressure (the final projection "
-                         "corrects from that pressure); N = 0 takes them at the step's start (lagged)."])
+                  notes=[PAIR_NOTE])
     c4, a05 = G("coarse_c4"), G("coarse_a05")
     vp = lambda n: [f"time.viscosity_passes={n}"]  # noqa: E731
     default = (c4_run(c4), crit_run("a05", a05))
+    tol = default[0].case.solver.predictor_tol
+    sec.notes.append("With time.viscosity_passes = N (default 1) each step is first taken N times as a "
+                     f"predictor (loose tolerance {tol:g}), and the granular viscosity, wall friction and pressure gradient "
+                     "of the final solve come from the last predictor's velocity and pressure (the final projection "
+                     "corrects from that pressure); N = 0 takes them at the step's start (lagged).")
     pairs = [("C4, 0 passes (lagged)", c4_run(c4, "vp0", vp(0)), c4_run(c4, "vp0_cfl0.05", vp(0) + ["time.cfl=0.05"])),
              ("C4, 2 passes", c4_run(c4, "vp2", vp(2)), c4_run(c4, "cfl0.05", ["time.cfl=0.05"])),
              ("a05 DP, 0 passes (lagged)", crit_run("a05", a05, "DP", vp(0), "_vp0"),
@@ -612,7 +613,7 @@ def viscosity_passes():
         solves = lambda k: (k + 1) if k else (2 if friction else 1)  # noqa: E731 -- lagged: the friction Picard pass
         sec.claims.append(Claim(f"{label}: cost at CFL 0.5 against the default",
                                 f"solves per step: viscous {solves(n)} / {solves(n0)}, pressure {n + 1} / {n0 + 1} "
-                                f"(predictors at tolerance {PREDICTOR_TOL:g}, warm-started"
+                                f"(predictors at tolerance {a.case.solver.predictor_tol:g}, warm-started"
                                 f"{'; the lagged run solves twice for its wall friction' if friction and not n else ''}); "
                                 f"final viscous solve {vit(a):.1f} / {vit(base):.1f} CG iterations; steps {a.s['steps']} / "
                                 f"{base.s['steps']}; wall {a.s['wall_time_s']:.0f} / {base.s['wall_time_s']:.0f} s, not "

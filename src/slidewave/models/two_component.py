@@ -112,8 +112,14 @@ class Numerics:
     max_iter: int = 300
     limiter: str = "van_leer"
     preconditioner: str = "float32"  # precision of the multigrid V-cycles (the CGs are float64)
-    viscosity_passes: int = 1  # predictor steps that the granular viscosity and friction are taken from
-    predictor_tol: float = 1e-4  # relative residual of the predictor solves (see PREDICTOR_TOL)
+    viscosity_passes: int = 1  # predictor steps the granular viscosity, friction and pressure gradient come from
+    # relative residual of the predictor solves (solver.predictor_tol): their velocity and pressure
+    # only feed the final solve's viscosity, friction and pressure gradient, and the final
+    # projection corrects any pressure error. C4 96x40 at 1e-7 / 1e-5 / 1e-4 / 1e-3: predictor CG
+    # iterations per step 26.8 / 13.5 / 6.9 / 2.5 (viscous) and 5.8 / 4.1 / 3.2 / 2.7 (pressure),
+    # runout 0.404023 / 0.404023 / 0.404022 / 0.404156 m, the final solves' iterations unchanged;
+    # at CFL 0.05, 1e-7 / 1e-4: runout 0.40015 / 0.40040 m (predictor viscous iterations 11.0 / 2.6)
+    predictor_tol: float = 1e-4
 
 
 def edge_mean(edge_viscosity: str, granular: bool) -> str:
@@ -124,14 +130,7 @@ def edge_mean(edge_viscosity: str, granular: bool) -> str:
     return edge_viscosity
 
 
-# default relative residual of the viscosity_passes predictors' solves (solver.predictor_tol):
-# their velocity and pressure only feed the final solve's viscosity, friction and pressure
-# gradient, and the final projection corrects any pressure error. C4 96x40 at 1e-7 / 1e-5 / 1e-4 / 1e-3: predictor CG iterations
-# per step 26.8 / 13.5 / 6.9 / 2.5 (viscous) and 5.8 / 4.1 / 3.2 / 2.7 (pressure), runout
-# 0.404023 / 0.404023 / 0.404022 / 0.404156 m, the final solves' iterations unchanged; at CFL
-# 0.05, 1e-7 / 1e-4: runout 0.40015 / 0.40040 m (predictor viscous iterations 11.0 / 2.6)
-PREDICTOR_TOL = Numerics.predictor_tol  # 1e-4
-PICARD_TOL = 1e-7  # the same for the first solve of the lagged friction Picard pass (below)
+PICARD_TOL = 1e-7  # relative residual of the lagged friction Picard pass' first solve (below)
 
 
 def _add_drag(a, b):
