@@ -7,7 +7,7 @@ import jax
 import numpy as np
 import pytest
 
-from slidewave.analysis.granular import (dissipation_by_lode, granular_fields,
+from slidewave.analysis.granular import (dissipation_by_lode, granular_fields, pressure_roughness,
                                          stress_ratio_extremes)
 from slidewave.analysis.profile import (pile_profile, read_profile_csv, runout_and_height,
                                         write_profile_csv)
@@ -262,3 +262,22 @@ def test_figures(tmp_path, case):
            plots.plot_profile(tmp_path / "p.png", p, reference=(X, np.array(H)))]
     for path in out:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_pressure_roughness_is_zero_for_hydrostatic_and_counts_a_checkerboard():
+    """Hydrostatic (linear) pressure: 0 to round-off. A checkerboard of amplitude A on top adds
+    second differences of 4 ndim A: 8 A / (rho g dz) in 2D. Cells next to air (alpha < 0.999) or
+    the boundary are left out, so the air's pressure does not count."""
+    rho, g, dz = 1430.0, 9.81, 2e-3
+    nx, nz = 20, 16
+    z = (np.arange(nz) + 0.5) * dz
+    p = np.broadcast_to(rho * g * (nz * dz - z), (nx, nz)).copy()
+    alpha = np.ones((nx, nz))
+    alpha[:, 12:] = 0.0
+    assert float(pressure_roughness(p, alpha, rho, g, dz)) < 1e-12
+    A = 3.0
+    i, j = np.indices((nx, nz))
+    noisy = p + A * (-1.0) ** (i + j)
+    noisy[:, 12:] = 1e6 * np.random.default_rng(0).random((nx, 4))  # air: ignored
+    assert float(pressure_roughness(noisy, alpha, rho, g, dz)) == pytest.approx(8 * A / (rho * g * dz), rel=1e-12)
+    assert np.isnan(float(pressure_roughness(p, np.zeros((nx, nz)), rho, g, dz)))

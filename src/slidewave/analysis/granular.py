@@ -15,11 +15,12 @@ from ..rheology.kinematics import deviator, lode_angle, norm, norm_squared
 from ..rheology.yield_surfaces import lode_factor_dp, lode_factor_mc, lode_factor_mn
 
 __all__ = ["granular_fields", "dissipation_rate", "dissipation_by_lode",
-           "stress_ratio_extremes", "SHEAR_RATE_MIN", "LODE_BAND_DEG", "LODE_RANGE_DEG"]
+           "stress_ratio_extremes", "pressure_roughness", "SHEAR_RATE_MIN", "LODE_BAND_DEG", "LODE_RANGE_DEG"]
 
 SHEAR_RATE_MIN = 1.0   # 1/s: Fig. I.16 marks shear bands as "shear rate higher than 1 s^-1"
 LODE_BAND_DEG = 5.0    # deg: Fig. I.16 marks "Lode-angle between -5 and 5 deg" (red)
 LODE_RANGE_DEG = 30.0  # deg: the Lode angle (I.12) lies in [-30, 30]
+FULL = 0.999           # slide fraction of a cell "inside" the slide for pressure_roughness
 
 
 def dissipation_rate(D, eta):
@@ -129,3 +130,34 @@ def stress_ratio_extremes(ratio, mask):
     lo = jnp.min(jnp.where(mask, ratio, jnp.inf))
     hi = jnp.max(jnp.where(mask, ratio, -jnp.inf))
     return jnp.where(any_, lo, jnp.nan), jnp.where(any_, hi, jnp.nan)
+
+
+def pressure_roughness(p, alpha_slide, rho, g, dz):
+    """Grid-scale pressure noise inside the slide, in units of one cell's hydrostatic step.
+
+    rms over the cells whose own and 2 ndim face neighbours' slide fraction exceeds ``FULL``
+    (0.999) of the summed second differences sum_d (p[i+1] - 2 p[i] + p[i-1]) along each axis
+    (Pa), divided by rho |g| dz (Pa): p (Pa) and alpha_slide of the grid's shape, rho the slide
+    density (kg/m^3), g (m/s^2), dz the vertical cell size (m). A hydrostatic or any linear
+    field gives 0; a smooth field gives O(dz) (its curvature times dz^2); a checkerboard of
+    amplitude A gives 4 ndim A / (rho g dz). A measure of the thesis' "oscillations in pressure"
+    (sec. II.8.3): C4 and C2 collapses with a smooth pressure give 0.1-0.4 after their first
+    0.1 s (up to about 2 in that fast start); a grid-scale pressure mode that persists gives 1
+    and more. NaN where no cell qualifies.
+    """
+    p = jnp.asarray(p)
+    full = jnp.asarray(alpha_slide) > FULL
+    inner = full
+    lap = jnp.zeros_like(p)
+    for d in range(p.ndim):
+        n = p.shape[d]
+        lo, mid, hi = (jnp.take(p, jnp.arange(a, a + n - 2), axis=d) for a in (0, 1, 2))
+        pad = [(0, 0)] * p.ndim
+        pad[d] = (1, 1)
+        lap = lap + jnp.pad(hi - 2.0 * mid + lo, pad)
+        f_lo, f_hi = (jnp.take(full, jnp.arange(a, a + n - 2), axis=d) for a in (0, 2))
+        nb = jnp.pad(f_lo & f_hi, pad)  # boundary cells have no second difference: excluded
+        inner = inner & nb
+    count = jnp.sum(inner)
+    rms = jnp.sqrt(jnp.sum(jnp.where(inner, lap, 0.0) ** 2) / jnp.maximum(count, 1))
+    return jnp.where(count > 0, rms / (rho * abs(g) * dz), jnp.nan)
