@@ -112,12 +112,12 @@ def test_c4_smooth_base_and_nu_max_coarse(c4_coarse):
 
 def test_c4_predicted_viscosity_takes_the_time_step_error_out_coarse(c4_coarse):
     """C4 48x20 for 0.5 s: with the granular viscosity and wall friction of the step's start
-    (``time.viscosity_passes = 0``, lagged) the runout at CFL 0.5 is 0.3652 m against 0.3607 m at
-    CFL 0.05 (1.2 %; 96x40: 4 %, validation/collapses_viscosity_passes.md); most of that is the lag
-    of the rheology's pressure. With the default ``time.viscosity_passes = 1`` (viscosity, wall
-    friction and momentum pressure gradient of a predictor step's end) it is 0.3613 vs 0.3607 m
-    (0.17 %). Asserted: < 0.5 % with the predictor, and the lagged CFL 0.5 run > 1 % away from the
-    same reference (so the predictor is what closes the gap)."""
+    (``time.viscosity_passes = 0``, lagged) the runout at CFL 0.5 is 0.3652 m against 0.3595 m at
+    CFL 0.05 (1.6 %; 96x40: 4 %, validation/collapses.md); most of that is the lag of the
+    rheology's pressure. With the default ``time.viscosity_passes = 1`` (viscosity and wall
+    friction of a predictor step's end) it is 0.3590 vs 0.3595 m (0.14 %). Asserted: < 0.5 % with
+    the predictor, and the lagged CFL 0.5 run > 1 % away from the same reference (so the
+    predictor is what closes the gap)."""
     runs = {}
     for name, extra in (("lagged cfl 0.5", ["time.viscosity_passes=0"]), ("predicted cfl 0.5", []),
                         ("predicted cfl 0.05", ["time.cfl=0.05"])):
@@ -137,14 +137,17 @@ def test_c4_predicted_viscosity_takes_the_time_step_error_out_coarse(c4_coarse):
 
 @pytest.mark.validation
 def test_c4_predictor_at_cfl_half_matches_the_converged_time_step(tmp_path):
-    """C4 48x20 to 0.8 s (the example's end) at CFL 0.5 against CFL 0.005 (12864 steps, ~3 min):
-    the reference is converged in time (the thesis-style viscous CFL 1 step gave 0.3620 m).
-    Measured 0.3614 vs 0.3620 m (0.15 %). When the predictor fed only the rheology and the
-    final solve kept the step's starting pressure gradient, CFL 0.5 / 0.05 / 0.005 ran out to
-    0.3592 / 0.3596 / 0.3619 m: 0.75 % short, hidden between CFL 0.5 and 0.05. Asserted < 0.3 %,
-    and that the lagged step (0 passes) is > 0.5 % away."""
+    """C4 48x20 to 0.8 s (the example's end) at CFL 0.5 against CFL 0.005 (12864 steps, ~3 min),
+    which is converged in time (the thesis-style viscous CFL 1 step gave 0.3620 m). With the
+    predicted pressure gradient (``time.predicted_pressure_gradient = true``) CFL 0.5 ran out
+    0.3614 m against 0.3620 m (0.15 %); the default (predicted viscosity and friction, the
+    step's starting pressure gradient) 0.3592 m (0.75 % short, hidden between CFL 0.5 and 0.05:
+    0.3596 m); lagged (0 passes) 0.3652 m. Asserted: < 0.3 % with the predicted gradient, < 1 %
+    by default, and the lagged step > 0.5 % away. (The default leaves the gradient out because
+    at 288x112 it lets a grid-scale pressure mode grow: validation/collapses.py pressure_modes.)"""
     runout = {}
     for name, extra in (("cfl 0.5", []), ("cfl 0.005", ["time.cfl=0.005"]),
+                        ("gradient cfl 0.5", ["time.predicted_pressure_gradient=true"]),
                         ("lagged cfl 0.5", ["time.viscosity_passes=0"])):
         case = load_case(examples_dir() / "balmforth_kerswell.toml", ["domain.cells=[48,20]"] + extra)
         s = run_case(case, tmp_path / name.replace(" ", "_"), progress=False)
@@ -152,7 +155,8 @@ def test_c4_predictor_at_cfl_half_matches_the_converged_time_step(tmp_path):
         runout[name] = s["probes"]["runout"]
     print("C4 48x20, 0.8 s, runout m:", runout)
     ref = runout["cfl 0.005"]
-    assert abs(runout["cfl 0.5"] / ref - 1.0) < 0.003
+    assert abs(runout["gradient cfl 0.5"] / ref - 1.0) < 0.003
+    assert abs(runout["cfl 0.5"] / ref - 1.0) < 0.01
     assert abs(runout["lagged cfl 0.5"] / ref - 1.0) > 0.005
 
 

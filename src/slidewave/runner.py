@@ -182,7 +182,7 @@ def build(case):
     num = Numerics(cfl=t.cfl, dt_max=t.dt_max, dt_init=t.dt_init, viscous_cfl=t.viscous_cfl,
                    tol=case.solver.tol, viscous_tol=case.solver.viscous_tol, max_iter=case.solver.max_iter,
                    preconditioner=case.solver.preconditioner, viscosity_passes=t.viscosity_passes,
-                   predictor_tol=case.solver.predictor_tol)
+                   predictor_tol=case.solver.predictor_tol, predicted_gradient=t.predicted_pressure_gradient)
     frictions = tuple((d, k, float(b.mu_wall), b.wall_law or "coulomb") for d, k, _, b in _friction_walls(case))
     model = Model(grid, _sides(case), phys, num, _inlets(case, components), frictions)
     geom = build_geometry(case, grid)
@@ -225,8 +225,9 @@ def describe_case(case) -> dict[str, Any]:
     out["edge_viscosity"] = f"{edge_mean(case.physics.edge_viscosity, granular)} ({case.physics.edge_viscosity})"
     n = case.time.viscosity_passes
     if granular:
-        out["viscosity_passes"] = (f"{n} (predicted granular viscosity; predictor CG tolerance {case.solver.predictor_tol:g})"
-                                   if n else f"{n} (lagged granular viscosity)")
+        grad = "; predicted pressure gradient" if case.time.predicted_pressure_gradient else ""
+        out["viscosity_passes"] = (f"{n} (predicted granular viscosity{grad}; predictor CG tolerance "
+                                   f"{case.solver.predictor_tol:g})" if n else f"{n} (lagged granular viscosity)")
     else:
         out["viscosity_passes"] = f"{n} (no granular material: not used)" if n else "0"
     friction = [f"{name}: mu_wall {b.mu_wall:g} ({b.wall_law or 'coulomb'})" for _, _, name, b in _friction_walls(case)]

@@ -562,6 +562,11 @@ class Time(_Model):
                                                              "velocity and pressure (costs a loose viscous and "
                                                              "pressure solve), 0 takes them at the step's start "
                                                              "(lagged)")
+    predicted_pressure_gradient: bool = Field(
+        False, description="true or false: with viscosity_passes >= 1, the final solve also takes the "
+                           "predictor's pressure gradient (more accurate in time on coarse grids; at C4's "
+                           "thesis resolution it lets a grid-scale pressure oscillation grow, so false is the "
+                           "default)")
 
     @model_validator(mode="after")
     def _check(self):

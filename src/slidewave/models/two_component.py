@@ -112,7 +112,14 @@ class Numerics:
     max_iter: int = 300
     limiter: str = "van_leer"
     preconditioner: str = "float32"  # precision of the multigrid V-cycles (the CGs are float64)
-    viscosity_passes: int = 1  # predictor steps the granular viscosity, friction and pressure gradient come from
+    viscosity_passes: int = 1  # predictor steps the granular viscosity and friction come from
+    # time.predicted_pressure_gradient: the final solve also takes the predictor's pressure
+    # gradient, and its projection corrects from that pressure. More accurate in time on coarse
+    # grids (C4 48x20 CFL 0.5 vs 0.005: -0.15 % instead of -0.75 %), but at C4's thesis
+    # resolution (288x112) it lets a grid-scale pressure mode grow from t = 0.15 s (a diagonal
+    # line of cells at negative pressure and nu_min, sec. II.8.3's pressure oscillations; the
+    # mu(I) of Table II.1 is ill-posed at every I) that reshapes the pile. So it is off by default
+    predicted_gradient: bool = False
     # relative residual of the predictor solves (solver.predictor_tol): their velocity and pressure
     # only feed the final solve's viscosity, friction and pressure gradient, and the final
     # projection corrects any pressure error. C4 96x40 at 1e-7 / 1e-5 / 1e-4 / 1e-3: predictor CG
@@ -330,11 +337,12 @@ class Model:
         alpha, u_star, rho_face = self.advect(s, u, geom, dt)
         u_in = self.apply_inlets(u, t_new)
         u_rheo, p_rheo, u_pred, p_pred_it, v_pred_it = self.predict(s, u_in, alpha, u_star, rho_face, geom, dt)
-        # the final solve's momentum takes the predicted pressure's gradient too, and the projection
-        # corrects from that pressure (one base for p and its increment: an increment on the old
-        # pressure with the new gradient ran C4 48x20 out 5 % short). With only the rheology
-        # predicted, C4 48x20 ran out 0.3592 / 0.3596 / 0.3619 m at CFL 0.5 / 0.05 / 0.005
-        s_fin = s._replace(p=p_rheo)
+        # predicted_gradient: the final solve's momentum takes the predicted pressure's gradient
+        # too, and the projection corrects from that pressure (one base for p and its increment:
+        # an increment on the old pressure with the new gradient ran C4 48x20 out 5 % short).
+        # C4 48x20 runout at CFL 0.5 / 0.05 / 0.005: 0.3592 / 0.3596 / 0.3619 m without (the
+        # default), 0.3614 / 0.3608 / 0.3620 m with it; see Numerics.predicted_gradient
+        s_fin = self._pressure_base(s, p_rheo)
         u_visc, eta, vinfo, pre = self.viscous(s_fin, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
                                                x0=u_pred)
         v_pred_it = v_pred_it + pre
@@ -353,10 +361,11 @@ class Model:
     def predict(self, s: State, u_in, alpha, u_star, rho_face, geom: Geometry, dt):
         """The ``viscosity_passes`` predictor steps (none for Newtonian cases or 0 passes).
 
-        Each takes the step with the viscosity, wall friction and pressure gradient of the last
-        estimate (first: the step's start) at tolerance ``predictor_tol``. Returns (u_rheo, p_rheo,
-        u_pred, pressure CG iterations, viscous CG iterations): the velocity (m/s) and pressure
-        (Pa) the final solve's rheology, friction and pressure gradient are taken at, the last
+        Each takes the step with the viscosity and wall friction of the last estimate (first: the
+        step's start), and its pressure gradient (``predicted_gradient``; else the start's), at
+        tolerance ``predictor_tol``. Returns (u_rheo, p_rheo, u_pred, pressure CG iterations,
+        viscous CG iterations): the velocity (m/s) and pressure (Pa) the final solve's rheology and
+        friction (and with ``predicted_gradient`` its pressure gradient) are taken at, the last
         predictor's unprojected velocity (the final solve's first guess; None without passes)."""
         u_rheo, p_rheo, u_pred = u_in, s.p, None
         p_it, v_it = jnp.asarray(0), jnp.asarray(0)
@@ -365,12 +374,17 @@ class Model:
             # 4 %). Extrapolating u and p linearly from the last two steps instead costs nothing and
             # fixed CFL 0.5 (0.4 %) but broke small steps (CFL 0.05: runout -13 %), presumably by
             # doubling step-to-step pressure noise (not measured)
-            s_k = s._replace(p=p_rheo)
+            s_k = self._pressure_base(s, p_rheo)
             u_pred, _, pv, pre = self.viscous(s_k, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
                                               tol=self.num.predictor_tol, x0=u_pred)
             u_rheo, p_rheo, pp = self.project(s_k, alpha, u_pred, rho_face, geom, dt, tol=self.num.predictor_tol)
             v_it, p_it = v_it + pv.iterations + pre, p_it + pp.iterations
         return u_rheo, p_rheo, u_pred, p_it, v_it
+
+    def _pressure_base(self, s: State, p_rheo):
+        """The state whose pressure a solve takes the gradient of and a projection corrects:
+        the predicted pressure with ``predicted_gradient``, else the step's start."""
+        return s._replace(p=p_rheo) if self.num.predicted_gradient else s
 
     def advect(self, s: State, u, geom: Geometry, dt):
         """Geometric VOF transport, then momentum with the same mass fluxes.
