@@ -36,6 +36,8 @@ import numpy as np
 
 from slidewave import cases as thesis_cases
 from slidewave import examples_dir
+from slidewave.analysis.granular import pressure_roughness
+from slidewave.rheology.friction import barker_gray_C
 from slidewave.analysis.profile import (film_free_difference, on_ref_columns, pile_profile, read_profile_csv,
                                         runout_and_height, shape_difference)
 from slidewave.io.atomic import atomic_write_text
@@ -70,6 +72,7 @@ THESIS_C4_HOURS, THESIS_C4_CORES, OUR_CORES = 6.9, 8, 2
 MIN_RATE = 0.1  # 1/s: cells slower than this are not "within the slide that moves"
 S = {"quick": False, "out": HERE / "runs" / "collapses", "force": False}
 RUNS: dict = {}  # name -> Run
+PPG = ["time.predicted_pressure_gradient=true"]
 
 
 def G(key):
@@ -147,25 +150,39 @@ def run(name, key, overrides=()) -> Run:
     return RUNS[name]
 
 
-# fields added to the case format whose default reproduces the runs made before they existed.
-# predictor_tol = 0.0001 does so for lagged runs (no predictor) and for runs made since the 1e-4
-# default (2026-12-17, commit "predictor solves at relative residual 1e-4"); older runs with
-# predictor passes also predate the predicted pressure gradient and must not be reused (--force)
-NEUTRAL_NEW_FIELDS = ("viscosity_passes = 0", "predictor_tol = 0.0001")
+# fields added to the case format, and the value a run made before the field existed had, as a
+# test on that run's case.toml. viscosity_passes = 0 and predictor_tol = 0.0001 reproduce the runs
+# made before them (lagged runs have no predictor; predictor runs older than the 1e-4 default,
+# 2026-12-17, were deleted). Runs with predictor passes made before predicted_pressure_gradient
+# existed (6944ac7 ... this field) took the predicted gradient: they are the "true" runs
+NEUTRAL_NEW_FIELDS = {
+    "viscosity_passes = 0": lambda old: True,
+    "predictor_tol = 0.0001": lambda old: True,
+    "predicted_pressure_gradient = false": lambda old: _lagged(old),
+    "predicted_pressure_gradient = true": lambda old: not _lagged(old),
+}
+
+
+def _lagged(toml_text: str) -> bool:
+    """Whether a case.toml ran without predictor passes (0, or from before the field existed)."""
+    return not any(ln.strip().startswith("viscosity_passes") and ln.strip() != "viscosity_passes = 0"
+                   for ln in toml_text.splitlines())
 
 
 def same_case(path, case) -> bool:
     """Whether the run folder's case.toml is ``case`` as written by this code. A run made before
     a field of NEUTRAL_NEW_FIELDS existed, which lacks its line, still matches when the case has
-    that field at its neutral default. Anything else must match exactly: an older default
+    that field at the value such a run had. Anything else must match exactly: an older default
     (e.g. the harmonic edges before physics.edge_viscosity) must not pass as the current one."""
     if not path.exists():
         return False
     old, new = path.read_text(), case.to_toml()
     if old == new:
         return True
+    old_lines = old.splitlines(keepends=True)
     lines = [ln for ln in new.splitlines(keepends=True)
-             if not (ln.strip() in NEUTRAL_NEW_FIELDS and ln not in old.splitlines(keepends=True))]
+             if not (ln.strip() in NEUTRAL_NEW_FIELDS and ln not in old_lines
+                     and NEUTRAL_NEW_FIELDS[ln.strip()](old))]
     return "".join(lines) == old
 
 
@@ -208,6 +225,21 @@ def profile(r: Run, t=None):
         return read_profile_csv(csv)
     _, (xn, zn), f = frame(r, t)
     return pile_profile(0.5 * (xn[1:] + xn[:-1]), zn, f["alpha.sand"])
+
+
+def p_noise(r: Run) -> tuple:
+    """(median, max) of pressure_roughness over the run's frames after t = 0, in cell
+    hydrostatic steps: the thesis' "oscillations in pressure" (sec. II.8.3). The median shows a
+    mode that persists; the first frames of a fast collapse alone reach about 1-2. Cached."""
+    if "p_noise" not in r.s:
+        rho = r.case.materials["sand"].density
+        g = float(np.linalg.norm(r.case.physics.gravity))
+        vals = []
+        for t, path in read_pvd(r.out / "fields.pvd")[1:]:
+            _, f = read_vtr(path)
+            vals.append(float(pressure_roughness(f["p"], f["alpha.sand"], rho, g, r.case.grid().dx[-1])))
+        r.s["p_noise"] = (float(np.median(vals)), max(vals)) if vals else (np.nan, np.nan)
+    return r.s["p_noise"]
 
 
 def film(r: Run):
@@ -595,19 +627,26 @@ def viscosity_passes():
     default = (c4_run(c4), crit_run("a05", a05))
     tol = default[0].case.solver.predictor_tol
     sec.notes.append("With time.viscosity_passes = N (default 1) each step is first taken N times as a "
-                     f"predictor (loose tolerance {tol:g}), and the granular viscosity, wall friction and pressure gradient "
-                     "of the final solve come from the last predictor's velocity and pressure (the final projection "
-                     "corrects from that pressure); N = 0 takes them at the step's start (lagged).")
+                     f"predictor (loose tolerance {tol:g}), and the granular viscosity and wall friction of the final "
+                     "solve come from the last predictor's velocity and pressure; N = 0 takes them at the step's start "
+                     "(lagged). With time.predicted_pressure_gradient = true (\"ppg\" runs) the final solve's momentum "
+                     "also takes the predictor's pressure gradient and its projection corrects from that pressure: "
+                     "more accurate in time here, but see the pressure-oscillation section for the thesis resolution.")
     pairs = [("C4, 0 passes (lagged)", c4_run(c4, "vp0", vp(0)), c4_run(c4, "vp0_cfl0.05", vp(0) + ["time.cfl=0.05"])),
              ("C4, 2 passes", c4_run(c4, "vp2", vp(2)), c4_run(c4, "cfl0.05", ["time.cfl=0.05"])),
+             ("C4, predicted pressure gradient", c4_run(c4, "ppg", PPG), c4_run(c4, "ppg_cfl0.05", PPG + ["time.cfl=0.05"])),
              ("a05 DP, 0 passes (lagged)", crit_run("a05", a05, "DP", vp(0), "_vp0"),
-              crit_run("a05", a05, "DP", vp(0) + ["time.cfl=0.05"], "_vp0_cfl0.05"))]
-    for (label, a, b), base in zip(pairs, (default[0], default[0], default[1])):
+              crit_run("a05", a05, "DP", vp(0) + ["time.cfl=0.05"], "_vp0_cfl0.05")),
+             ("a05 DP, predicted pressure gradient", crit_run("a05", a05, "DP", PPG, "_ppg"),
+              crit_run("a05", a05, "DP", PPG + ["time.cfl=0.05"], "_ppg_cfl0.05"))]
+    for (label, a, b), base in zip(pairs, (default[0],) * 3 + (default[1],) * 2):
         ch, d, ff, _, _ = pair_rows(sec, a, b, 0.1)
         sec.claims.append(Claim(f"{label}: runout change CFL 0.5 -> 0.05", f"{pct(ch)} (shape {pct(d[0])}; "
                                 f"{pct(ff)} where both are >= 1.5 cells thick; default (1 pass) at CFL 0.5: runout "
                                 f"{f3(base.probe['runout'])} m)", "report (the default's is in the time-step section)", None))
         n, n0 = a.case.time.viscosity_passes, base.case.time.viscosity_passes
+        if a.case.time.predicted_pressure_gradient:
+            continue  # the same solves as the default
         friction = any(getattr(b, "mu_wall", None) is not None for b in vars(a.case.boundaries).values())
         vit = lambda r: r.s["solver_iterations"]["viscous"]["mean"]  # noqa: E731 -- the final solve's
         solves = lambda k: (k + 1) if k else (2 if friction else 1)  # noqa: E731 -- lagged: the friction Picard pass
@@ -627,12 +666,13 @@ def viscosity_passes():
     for label, mk in (("C4", lambda t, ex: c4_run(G("thesis_c4"), t, ex)),
                       ("a05 DP", lambda t, ex: crit_run("a05", G("thesis_a05"), "DP", ex, "" if t == "base" else "_" + t))):
         ref = mk("vcfl1", ["time.viscous_cfl=1"])
-        rows = [(r, shape_difference(profile(r), profile(ref), 0.1)) for r in (mk("vp0", vp(0)), mk("base", []))]
-        sec.claims.append(Claim(f"{label} {ref.s['cells'][0]}x{ref.s['cells'][1]}: lagged / 1 pass at CFL 0.5 against viscous CFL 1",
+        rows = [(r, shape_difference(profile(r), profile(ref), 0.1)) for r in (mk("vp0", vp(0)), mk("base", []), mk("ppg", PPG))]
+        sec.claims.append(Claim(f"{label} {ref.s['cells'][0]}x{ref.s['cells'][1]}: lagged / 1 pass / 1 pass with the predicted "
+                                "pressure gradient at CFL 0.5 against viscous CFL 1",
                                 "runout " + " / ".join(f3(r.probe["runout"]) for r, _ in rows) + f" vs {f3(ref.probe['runout'])} m; "
                                 "max dz/h0 " + " / ".join(pct(d[0]) for _, d in rows) + "; L1(h) " +
                                 " / ".join(pct(d[1]) for _, d in rows), "report", None))
-    plot_profiles("viscosity_passes", [(r.name, profile(r), {}) for _, a, b in pairs[::2] for r in (a, b)],
+    plot_profiles("viscosity_passes", [(r.name, profile(r), {}) for _, a, b in pairs[::3] for r in (a, b)],
                   "lagged viscosity, CFL 0.5 vs 0.05: final profiles")
     return sec
 
@@ -937,8 +977,48 @@ def reproducibility():
     return sec
 
 
+def pressure_modes():
+    """Sec. II.8.3's pressure oscillations at C4's finest grid: the default step, the predicted
+    pressure gradient and the lagged step at CFL 0.5 to the end, and at CFL 0.1 to 0.25 s."""
+    fine, finer = G("grid_c4")[-1], G("grid_c4")[-2]
+    sec = Section(f"Pressure oscillations at C4's finest grid (sec. II.8.3)",
+                  ["run"] + RUN_COLS + ["cfl", "end s", "runout m", "max dz/h0 vs default", "p noise median (max)"])
+    vp0, short = ["time.viscosity_passes=0"], ["time.end=0.25", "output.every=0.05", "time.cfl=0.1"]
+    full = [("default", c4_run(fine)), ("predicted pressure gradient", c4_run(fine, "ppg", PPG)),
+            ("lagged", c4_run(fine, "vp0", vp0))]
+    small = [("default", c4_run(fine, "cfl0.1_end0.25", short)),
+             ("predicted pressure gradient", c4_run(fine, "ppg_cfl0.1_end0.25", PPG + short)),
+             ("lagged", c4_run(fine, "vp0_cfl0.1_end0.25", vp0 + short)),
+             (f"lagged {finer[0]}x{finer[1]}", c4_run(finer, "vp0_cfl0.1_end0.25", vp0 + short))]
+    ref = profile(full[0][1])
+    for _, r in full + small:
+        d = shape_difference(profile(r), ref, 0.1)[0] if r.s["sim_time_s"] == full[0][1].s["sim_time_s"] else np.nan
+        sec.rows.append([r.name] + r.cols() + [f"{r.case.time.cfl:g}", f"{r.s['sim_time_s']:g}", f3(r.probe["runout"]),
+                                               "" if np.isnan(d) else pct(d), "%.2f (%.2f)" % p_noise(r)])
+    sec.notes.append("p noise as in the runs table: the rms of the summed second differences of p inside the slide "
+                     "over rho g dz, median (max) over the frames after t = 0. A persistent grid-scale mode shows "
+                     "as a diagonal line of cells at negative pressure and nu_min, a slip line the pile then fails along.")
+    med = p_noise(full[0][1])[0]
+    sec.claims.append(Claim(f"default step at CFL 0.5, {fine[0]}x{fine[1]}: p noise median", f"{med:.2f}", "< 1",
+                            bool(med < 1)))
+    for label, r in full[1:]:
+        sec.claims.append(Claim(f"{label} at CFL 0.5: p noise median (max), pile against the default",
+                                "%.2f (%.2f); " % p_noise(r) + f"max dz/h0 {pct(shape_difference(profile(r), ref, 0.1)[0])}, "
+                                f"runout {f3(r.probe['runout'])} vs {f3(full[0][1].probe['runout'])} m", "report", None))
+    sec.claims.append(Claim("CFL 0.1 to t = 0.25 s: p noise median (max)", "; ".join(
+        f"{label} " + "%.2f (%.2f)" % p_noise(r) for label, r in small), "report (a mode that only smaller steps "
+        "let grow, and only the finer grid)", None))
+    m = full[0][1].case.materials["sand"].viscosity
+    C = barker_gray_C(np.logspace(-8, 2, 2001), m.mu1, m.mu2, m.I0)
+    sec.claims.append(Claim("well-posedness of C4's mu(I) (Barker et al. 2015, C < 0 is well-posed)",
+                            f"C >= {C.min():.3f} over I = 1e-8 ... 1e2: ill-posed at every I, so nothing bounds the "
+                            "growth of grid-scale modes but the discretisation (the thesis expected them under "
+                            "refinement, sec. I.5)", "report", None))
+    return sec
+
+
 EXPERIMENTS = {f.__name__: f for f in (criteria_a05, criteria_a2, criteria_ring, shape_measures, dissipation, shear_bands, grid_c4, grid_a05,
-                                      timestep, viscosity_passes, thesis_mode, nu_max, smooth_base, friction_models, c4_timing, c4_pressure,
+                                      timestep, viscosity_passes, thesis_mode, pressure_modes, nu_max, smooth_base, friction_models, c4_timing, c4_pressure,
                                       runout_scaling, reproducibility)}
 
 
@@ -989,17 +1069,22 @@ def write_report(args, names, sections, t0):
              f"({'coarse --quick grids: numbers are not the thesis resolution' if args.quick else 'full resolution'}). "
              f"Runs in `{shown(args.out)}`, with physics.basal_pressure = \"{phys.basal_pressure}\" and "
              f"physics.edge_viscosity = \"{phys.edge_viscosity}\", time.viscosity_passes = "
-             f"{Time.model_fields['viscosity_passes'].default} (the defaults). Claims: {count['PASS']} PASS, "
+             f"{Time.model_fields['viscosity_passes'].default}, time.predicted_pressure_gradient = "
+             f"{str(Time.model_fields['predicted_pressure_gradient'].default).lower()} (the defaults). Claims: {count['PASS']} PASS, "
              f"{count['FAIL']} FAIL, {count['INFO']} INFO."), ""]
     if pending:
         lines += [f"**Partial report**: {len(done)} of {len(names)} experiments done ({', '.join(done)}); "
                   f"not yet run with this code: {', '.join(pending)}.", ""]
     for s in sections:
         lines += s.lines()
-    lines += ["## Runs", "", "| run | " + " | ".join(RUN_COLS) + " | compile s | step s | mean dt s | status | reused |", "|---" * 10 + "|"]
+    lines += ["## Runs", "", "p noise: the largest grid-scale pressure roughness inside the slide over the run's frames "
+              "(`slidewave.analysis.granular.pressure_roughness`: rms of the summed second differences of p over "
+              "rho g dz), median (max) over the frames after t = 0. Smooth collapses keep a median below about 0.4 "
+              "(the fast first 0.1 s alone reaches 1-2); a median of 1 and more is a pressure mode at the grid "
+              "scale that persists: the thesis' pressure oscillations (sec. II.8.3).", "", "| run | " + " | ".join(RUN_COLS) + " | compile s | step s | mean dt s | p noise | status | reused |", "|---" * 11 + "|"]
     for r in RUNS.values():
         lines.append(f"| {r.name} | " + " | ".join(r.cols()) + f" | {r.s['compile_time_s']:.1f} | {r.s['step_time_s']:.0f} | "
-                     f"{r.s['dt']['mean']:.3g} | {r.s['status']} | {'yes' if r.cached else 'no'} |")
+                     f"{r.s['dt']['mean']:.3g} | {p_noise(r)[0]:.2f} ({p_noise(r)[1]:.2f}) | {r.s['status']} | {'yes' if r.cached else 'no'} |")
     atomic_write_text(args.md, "\n".join(lines) + "\n")  # a reader never sees half a report
     print(f"wrote {args.md}: {count['PASS']} PASS, {count['FAIL']} FAIL, {count['INFO']} INFO"
           + (f" ({len(pending)} experiments pending)" if pending else ""), flush=True)
