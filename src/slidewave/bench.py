@@ -104,7 +104,7 @@ def bench_case(cells, case_path: Path, warm_time: float = 0.1, repeats: int = 9,
     # granular cases: the viscosity_passes predictors, and the final solves from their state
     pred = jax.jit(model.predict)
     u_rheo, p_rheo, u_pred, _, _ = pred(s, u, alpha, u_star, rho_face, geom, dt)
-    s_fin = s._replace(p=p_rheo)
+    s_fin = model.pressure_base(s, p_rheo)  # the state the final solves correct from, as in the step
     visc = jax.jit(model.viscous)
     u_visc, eta, vinfo, _ = visc(s_fin, u, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo, x0=u_pred)
     proj = jax.jit(model.project)

@@ -342,7 +342,7 @@ class Model:
         # an increment on the old pressure with the new gradient ran C4 48x20 out 5 % short).
         # C4 48x20 runout at CFL 0.5 / 0.05 / 0.005: 0.3592 / 0.3596 / 0.3619 m without (the
         # default), 0.3614 / 0.3608 / 0.3620 m with it; see Numerics.predicted_gradient
-        s_fin = self._pressure_base(s, p_rheo)
+        s_fin = self.pressure_base(s, p_rheo)
         u_visc, eta, vinfo, pre = self.viscous(s_fin, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
                                                x0=u_pred)
         v_pred_it = v_pred_it + pre
@@ -374,14 +374,14 @@ class Model:
             # 4 %). Extrapolating u and p linearly from the last two steps instead costs nothing and
             # fixed CFL 0.5 (0.4 %) but broke small steps (CFL 0.05: runout -13 %), presumably by
             # doubling step-to-step pressure noise (not measured)
-            s_k = self._pressure_base(s, p_rheo)
+            s_k = self.pressure_base(s, p_rheo)
             u_pred, _, pv, pre = self.viscous(s_k, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
                                               tol=self.num.predictor_tol, x0=u_pred)
             u_rheo, p_rheo, pp = self.project(s_k, alpha, u_pred, rho_face, geom, dt, tol=self.num.predictor_tol)
             v_it, p_it = v_it + pv.iterations + pre, p_it + pp.iterations
         return u_rheo, p_rheo, u_pred, p_it, v_it
 
-    def _pressure_base(self, s: State, p_rheo):
+    def pressure_base(self, s: State, p_rheo):
         """The state whose pressure a solve takes the gradient of and a projection corrects:
         the predicted pressure with ``predicted_gradient``, else the step's start."""
         return s._replace(p=p_rheo) if self.num.predicted_gradient else s
