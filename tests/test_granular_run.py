@@ -141,7 +141,7 @@ def test_c4_predictor_at_cfl_half_matches_the_converged_time_step(tmp_path):
     which is converged in time (the thesis-style viscous CFL 1 step gave 0.3620 m). With the
     predicted pressure gradient (``time.predicted_pressure_gradient = true``) CFL 0.5 ran out
     0.3614 m against 0.3620 m (0.15 %); the default (predicted viscosity and friction, the
-    step's starting pressure gradient) 0.3592 m (0.75 % short, hidden between CFL 0.5 and 0.05:
+    step's starting pressure gradient) 0.3592 m (0.76 % short, hidden between CFL 0.5 and 0.05:
     0.3596 m); lagged (0 passes) 0.3652 m. Asserted: < 0.3 % with the predicted gradient, < 1 %
     by default, and the lagged step > 0.5 % away. (The default leaves the gradient out because
     at 288x112 it lets a grid-scale pressure mode grow: validation/collapses.py pressure_modes.)"""

@@ -230,7 +230,7 @@ def profile(r: Run, t=None):
 def p_noise(r: Run) -> tuple:
     """(median, max) of pressure_roughness over the run's frames after t = 0, in cell
     hydrostatic steps: the thesis' "oscillations in pressure" (sec. II.8.3). The median shows a
-    mode that persists; the first frames of a fast collapse alone reach about 1-2. Cached."""
+    mode that persists; single frames of a fast collapse's start reach about 3. Cached."""
     if "p_noise" not in r.s:
         rho = r.case.materials["sand"].density
         g = float(np.linalg.norm(r.case.physics.gravity))
@@ -1009,7 +1009,7 @@ def pressure_modes():
         f"{label} " + "%.2f (%.2f)" % p_noise(r) for label, r in small), "report (a mode that only smaller steps "
         "let grow, and only the finer grid)", None))
     m = full[0][1].case.materials["sand"].viscosity
-    C = barker_gray_C(np.logspace(-8, 2, 2001), m.mu1, m.mu2, m.I0)
+    C = barker_gray_C(np.logspace(-8, 2, 2001), m["mu1"], m["mu2"], m["I0"])
     sec.claims.append(Claim("well-posedness of C4's mu(I) (Barker et al. 2015, C < 0 is well-posed)",
                             f"C >= {C.min():.3f} over I = 1e-8 ... 1e2: ill-posed at every I, so nothing bounds the "
                             "growth of grid-scale modes but the discretisation (the thesis expected them under "
@@ -1077,11 +1077,11 @@ def write_report(args, names, sections, t0):
                   f"not yet run with this code: {', '.join(pending)}.", ""]
     for s in sections:
         lines += s.lines()
-    lines += ["## Runs", "", "p noise: the largest grid-scale pressure roughness inside the slide over the run's frames "
+    lines += ["## Runs", "", "p noise: the grid-scale pressure roughness inside the slide "
               "(`slidewave.analysis.granular.pressure_roughness`: rms of the summed second differences of p over "
-              "rho g dz), median (max) over the frames after t = 0. Smooth collapses keep a median below about 0.4 "
-              "(the fast first 0.1 s alone reaches 1-2); a median of 1 and more is a pressure mode at the grid "
-              "scale that persists: the thesis' pressure oscillations (sec. II.8.3).", "", "| run | " + " | ".join(RUN_COLS) + " | compile s | step s | mean dt s | p noise | status | reused |", "|---" * 11 + "|"]
+              "rho g dz), median (max) over the frames after t = 0. Collapses with a smooth pressure keep a median "
+              "of 0.1-0.6 (single frames of the fast first 0.1 s reach about 3); a median of 1 and more is a "
+              "pressure mode at the grid scale that persists: the thesis' pressure oscillations (sec. II.8.3).", "", "| run | " + " | ".join(RUN_COLS) + " | compile s | step s | mean dt s | p noise | status | reused |", "|---" * 11 + "|"]
     for r in RUNS.values():
         lines.append(f"| {r.name} | " + " | ".join(r.cols()) + f" | {r.s['compile_time_s']:.1f} | {r.s['step_time_s']:.0f} | "
                      f"{r.s['dt']['mean']:.3g} | {p_noise(r)[0]:.2f} ({p_noise(r)[1]:.2f}) | {r.s['status']} | {'yes' if r.cached else 'no'} |")

@@ -141,9 +141,10 @@ def pressure_roughness(p, alpha_slide, rho, g, dz):
     density (kg/m^3), g (m/s^2), dz the vertical cell size (m). A hydrostatic or any linear
     field gives 0; a smooth field gives O(dz) (its curvature times dz^2); a checkerboard of
     amplitude A gives 4 ndim A / (rho g dz). A measure of the thesis' "oscillations in pressure"
-    (sec. II.8.3): C4 and C2 collapses with a smooth pressure give 0.1-0.4 after their first
-    0.1 s (up to about 2 in that fast start); a grid-scale pressure mode that persists gives 1
-    and more. NaN where no cell qualifies.
+    (sec. II.8.3): C4 and C2 collapses with a smooth pressure give 0.1-0.5 in most frames (up to
+    about 3 in single frames of the fast first 0.1 s); a grid-scale pressure mode that persists
+    gives 3 and more (C4 at 288x112, validation/collapses_predicted.md). NaN where no cell
+    qualifies.
     """
     p = jnp.asarray(p)
     full = jnp.asarray(alpha_slide) > FULL

@@ -115,14 +115,15 @@ class Numerics:
     viscosity_passes: int = 1  # predictor steps the granular viscosity and friction come from
     # time.predicted_pressure_gradient: the final solve also takes the predictor's pressure
     # gradient, and its projection corrects from that pressure. More accurate in time on coarse
-    # grids (C4 48x20 CFL 0.5 vs 0.005: -0.15 % instead of -0.75 %), but at C4's thesis
+    # grids (C4 48x20 CFL 0.5 vs 0.005: -0.15 % instead of -0.76 %), but at C4's thesis
     # resolution (288x112) it lets a grid-scale pressure mode grow from t = 0.15 s (a diagonal
     # line of cells at negative pressure and nu_min, sec. II.8.3's pressure oscillations; the
     # mu(I) of Table II.1 is ill-posed at every I) that reshapes the pile. So it is off by default
     predicted_gradient: bool = False
     # relative residual of the predictor solves (solver.predictor_tol): their velocity and pressure
-    # only feed the final solve's viscosity, friction and pressure gradient, and the final
-    # projection corrects any pressure error. C4 96x40 at 1e-7 / 1e-5 / 1e-4 / 1e-3: predictor CG
+    # only feed the final solve's viscosity and friction (and its pressure gradient with
+    # predicted_gradient, whose final projection corrects that pressure's error). Measured with
+    # the predicted gradient, C4 96x40 at 1e-7 / 1e-5 / 1e-4 / 1e-3: predictor CG
     # iterations per step 26.8 / 13.5 / 6.9 / 2.5 (viscous) and 5.8 / 4.1 / 3.2 / 2.7 (pressure),
     # runout 0.404023 / 0.404023 / 0.404022 / 0.404156 m, the final solves' iterations unchanged;
     # at CFL 0.05, 1e-7 / 1e-4: runout 0.40015 / 0.40040 m (predictor viscous iterations 11.0 / 2.6)
@@ -340,7 +341,7 @@ class Model:
         # predicted_gradient: the final solve's momentum takes the predicted pressure's gradient
         # too, and the projection corrects from that pressure (one base for p and its increment:
         # an increment on the old pressure with the new gradient ran C4 48x20 out 5 % short).
-        # C4 48x20 runout at CFL 0.5 / 0.05 / 0.005: 0.3592 / 0.3596 / 0.3619 m without (the
+        # C4 48x20 runout at CFL 0.5 / 0.05 / 0.005: 0.3592 / 0.3596 / 0.3620 m without (the
         # default), 0.3614 / 0.3608 / 0.3620 m with it; see Numerics.predicted_gradient
         s_fin = self.pressure_base(s, p_rheo)
         u_visc, eta, vinfo, pre = self.viscous(s_fin, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
