@@ -30,6 +30,7 @@ import os
 import time
 import traceback
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -37,12 +38,12 @@ import numpy as np
 from slidewave import cases as thesis_cases
 from slidewave import examples_dir
 from slidewave.analysis.granular import pressure_roughness
-from slidewave.rheology.friction import barker_gray_C
 from slidewave.analysis.profile import (film_free_difference, on_ref_columns, pile_profile, read_profile_csv,
                                         runout_and_height, shape_difference)
 from slidewave.io.atomic import atomic_write_text
 from slidewave.io.case import Physics, Time, load_case
 from slidewave.io.vtk import read_pvd, read_vtr
+from slidewave.rheology.friction import barker_gray_C
 from slidewave.runner import run_case
 
 HERE = Path(__file__).parent
@@ -75,6 +76,10 @@ RUNS: dict = {}  # name -> Run
 PPG = ["time.predicted_pressure_gradient=true"]
 
 
+def vp(n):
+    return [f"time.viscosity_passes={n}"]
+
+
 def G(key):
     return GRIDS[key][1 if S["quick"] else 0]
 
@@ -93,6 +98,19 @@ class Run:
     @property
     def probe(self):
         return {k: (np.nan if v is None else v) for k, v in self.s["probes"].items()}
+
+    @cached_property
+    def p_noise(self) -> tuple:
+        """(median, max) of pressure_roughness over the run's frames after t = 0, in cell
+        hydrostatic steps: the thesis' "oscillations in pressure" (sec. II.8.3). The median shows
+        a mode that persists; single frames of a fast collapse's start reach about 3."""
+        rho = self.case.materials["sand"].density
+        g = float(np.linalg.norm(self.case.physics.gravity))
+        vals = []
+        for _, path in read_pvd(self.out / "fields.pvd")[1:]:
+            _, f = read_vtr(path)
+            vals.append(float(pressure_roughness(f["p"], f["alpha.sand"], rho, g, self.case.grid().dx[-1])))
+        return (float(np.median(vals)), max(vals)) if vals else (np.nan, np.nan)
 
     def cols(self):
         dx = "×".join(f"{1000 * d:.2f}" for d in self.case.grid().dx)
@@ -225,21 +243,6 @@ def profile(r: Run, t=None):
         return read_profile_csv(csv)
     _, (xn, zn), f = frame(r, t)
     return pile_profile(0.5 * (xn[1:] + xn[:-1]), zn, f["alpha.sand"])
-
-
-def p_noise(r: Run) -> tuple:
-    """(median, max) of pressure_roughness over the run's frames after t = 0, in cell
-    hydrostatic steps: the thesis' "oscillations in pressure" (sec. II.8.3). The median shows a
-    mode that persists; single frames of a fast collapse's start reach about 3. Cached."""
-    if "p_noise" not in r.s:
-        rho = r.case.materials["sand"].density
-        g = float(np.linalg.norm(r.case.physics.gravity))
-        vals = []
-        for t, path in read_pvd(r.out / "fields.pvd")[1:]:
-            _, f = read_vtr(path)
-            vals.append(float(pressure_roughness(f["p"], f["alpha.sand"], rho, g, r.case.grid().dx[-1])))
-        r.s["p_noise"] = (float(np.median(vals)), max(vals)) if vals else (np.nan, np.nan)
-    return r.s["p_noise"]
 
 
 def film(r: Run):
@@ -623,7 +626,6 @@ def viscosity_passes():
     sec = Section("Time step and the predicted viscosity (time.viscosity_passes)", ["run"] + PAIR_COLS,
                   notes=[PAIR_NOTE])
     c4, a05 = G("coarse_c4"), G("coarse_a05")
-    vp = lambda n: [f"time.viscosity_passes={n}"]  # noqa: E731
     default = (c4_run(c4), crit_run("a05", a05))
     tol = default[0].case.solver.predictor_tol
     sec.notes.append("With time.viscosity_passes = N (default 1) each step is first taken N times as a "
@@ -672,7 +674,7 @@ def viscosity_passes():
                                 "runout " + " / ".join(f3(r.probe["runout"]) for r, _ in rows) + f" vs {f3(ref.probe['runout'])} m; "
                                 "max dz/h0 " + " / ".join(pct(d[0]) for _, d in rows) + "; L1(h) " +
                                 " / ".join(pct(d[1]) for _, d in rows), "report", None))
-    plot_profiles("viscosity_passes", [(r.name, profile(r), {}) for _, a, b in pairs[::3] for r in (a, b)],
+    plot_profiles("viscosity_passes", [(r.name, profile(r), {}) for label, a, b in pairs if "lagged" in label for r in (a, b)],
                   "lagged viscosity, CFL 0.5 vs 0.05: final profiles")
     return sec
 
@@ -981,9 +983,9 @@ def pressure_modes():
     """Sec. II.8.3's pressure oscillations at C4's finest grid: the default step, the predicted
     pressure gradient and the lagged step at CFL 0.5 to the end, and at CFL 0.1 to 0.25 s."""
     fine, finer = G("grid_c4")[-1], G("grid_c4")[-2]
-    sec = Section(f"Pressure oscillations at C4's finest grid (sec. II.8.3)",
+    sec = Section("Pressure oscillations at C4's finest grid (sec. II.8.3)",
                   ["run"] + RUN_COLS + ["cfl", "end s", "runout m", "max dz/h0 vs default", "p noise median (max)"])
-    vp0, short = ["time.viscosity_passes=0"], ["time.end=0.25", "output.every=0.05", "time.cfl=0.1"]
+    vp0, short = vp(0), ["time.end=0.25", "output.every=0.05", "time.cfl=0.1"]
     full = [("default", c4_run(fine)), ("predicted pressure gradient", c4_run(fine, "ppg", PPG)),
             ("lagged", c4_run(fine, "vp0", vp0))]
     small = [("default", c4_run(fine, "cfl0.1_end0.25", short)),
@@ -994,19 +996,19 @@ def pressure_modes():
     for _, r in full + small:
         d = shape_difference(profile(r), ref, 0.1)[0] if r.s["sim_time_s"] == full[0][1].s["sim_time_s"] else np.nan
         sec.rows.append([r.name] + r.cols() + [f"{r.case.time.cfl:g}", f"{r.s['sim_time_s']:g}", f3(r.probe["runout"]),
-                                               "" if np.isnan(d) else pct(d), "%.2f (%.2f)" % p_noise(r)])
+                                               "" if np.isnan(d) else pct(d), "%.2f (%.2f)" % r.p_noise])
     sec.notes.append("p noise as in the runs table: the rms of the summed second differences of p inside the slide "
                      "over rho g dz, median (max) over the frames after t = 0. A persistent grid-scale mode shows "
                      "as a diagonal line of cells at negative pressure and nu_min, a slip line the pile then fails along.")
-    med = p_noise(full[0][1])[0]
+    med = full[0][1].p_noise[0]
     sec.claims.append(Claim(f"default step at CFL 0.5, {fine[0]}x{fine[1]}: p noise median", f"{med:.2f}", "< 1",
                             bool(med < 1)))
     for label, r in full[1:]:
         sec.claims.append(Claim(f"{label} at CFL 0.5: p noise median (max), pile against the default",
-                                "%.2f (%.2f); " % p_noise(r) + f"max dz/h0 {pct(shape_difference(profile(r), ref, 0.1)[0])}, "
+                                "%.2f (%.2f); " % r.p_noise + f"max dz/h0 {pct(shape_difference(profile(r), ref, 0.1)[0])}, "
                                 f"runout {f3(r.probe['runout'])} vs {f3(full[0][1].probe['runout'])} m", "report", None))
     sec.claims.append(Claim("CFL 0.1 to t = 0.25 s: p noise median (max)", "; ".join(
-        f"{label} " + "%.2f (%.2f)" % p_noise(r) for label, r in small), "report (a mode that only smaller steps "
+        f"{label} " + "%.2f (%.2f)" % r.p_noise for label, r in small), "report (a mode that only smaller steps "
         "let grow, and only the finer grid)", None))
     m = full[0][1].case.materials["sand"].viscosity
     C = barker_gray_C(np.logspace(-8, 2, 2001), m["mu1"], m["mu2"], m["I0"])
@@ -1084,7 +1086,7 @@ def write_report(args, names, sections, t0):
               "pressure mode at the grid scale that persists: the thesis' pressure oscillations (sec. II.8.3).", "", "| run | " + " | ".join(RUN_COLS) + " | compile s | step s | mean dt s | p noise | status | reused |", "|---" * 11 + "|"]
     for r in RUNS.values():
         lines.append(f"| {r.name} | " + " | ".join(r.cols()) + f" | {r.s['compile_time_s']:.1f} | {r.s['step_time_s']:.0f} | "
-                     f"{r.s['dt']['mean']:.3g} | {p_noise(r)[0]:.2f} ({p_noise(r)[1]:.2f}) | {r.s['status']} | {'yes' if r.cached else 'no'} |")
+                     f"{r.s['dt']['mean']:.3g} | {r.p_noise[0]:.2f} ({r.p_noise[1]:.2f}) | {r.s['status']} | {'yes' if r.cached else 'no'} |")
     atomic_write_text(args.md, "\n".join(lines) + "\n")  # a reader never sees half a report
     print(f"wrote {args.md}: {count['PASS']} PASS, {count['FAIL']} FAIL, {count['INFO']} INFO"
           + (f" ({len(pending)} experiments pending)" if pending else ""), flush=True)
