@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from ..numerics.stencil import sl
 from ..rheology.kinematics import deviator, lode_angle, norm, norm_squared
 from ..rheology.yield_surfaces import lode_factor_dp, lode_factor_mc, lode_factor_mn
 
@@ -151,14 +152,11 @@ def pressure_roughness(p, alpha_slide, rho, g, dz):
     inner = full
     lap = jnp.zeros_like(p)
     for d in range(p.ndim):
-        n = p.shape[d]
-        lo, mid, hi = (jnp.take(p, jnp.arange(a, a + n - 2), axis=d) for a in (0, 1, 2))
+        lo, mid, hi = (sl(p.ndim, d, slice(a, p.shape[d] - 2 + a)) for a in (0, 1, 2))
         pad = [(0, 0)] * p.ndim
         pad[d] = (1, 1)
-        lap = lap + jnp.pad(hi - 2.0 * mid + lo, pad)
-        f_lo, f_hi = (jnp.take(full, jnp.arange(a, a + n - 2), axis=d) for a in (0, 2))
-        nb = jnp.pad(f_lo & f_hi, pad)  # boundary cells have no second difference: excluded
-        inner = inner & nb
+        lap = lap + jnp.pad(p[hi] - 2.0 * p[mid] + p[lo], pad)
+        inner = inner & jnp.pad(full[lo] & full[hi], pad)  # boundary cells have no second difference
     count = jnp.sum(inner)
     rms = jnp.sqrt(jnp.sum(jnp.where(inner, lap, 0.0) ** 2) / jnp.maximum(count, 1))
     return jnp.where(count > 0, rms / (rho * abs(g) * dz), jnp.nan)
