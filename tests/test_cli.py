@@ -44,7 +44,8 @@ def check_shows(example, overrides, shown):
 
 
 @pytest.mark.parametrize("example, overrides, shown", [
-    ("balmforth_kerswell.toml", [], "arithmetic (auto)"),  # granular
+    ("balmforth_kerswell.toml", [], "layered (auto)"),  # granular
+    ("balmforth_kerswell.toml", ['physics.edge_viscosity="arithmetic"'], "arithmetic (arithmetic)"),
     ("dam_break.toml", [], "harmonic (auto)"),  # Newtonian only
     ("balmforth_kerswell.toml", ['physics.edge_viscosity="harmonic"'], "harmonic (harmonic)"),
 ])

@@ -92,8 +92,9 @@ def c4_coarse(tmp_path_factory):
 def test_c4_smooth_base_and_nu_max_coarse(c4_coarse):
     """C4 at 48x20 for 0.5 s, the coarse version of two validation claims (validation/collapses.py
     runs them at 96x40): the smooth base (mu_wall = 0.317, sec. II.3.3, Fig. II.21) lets the pile
-    run out further than a no-slip base (measured +21 % here; asserted > 3 %), with
-    either wall law (face_viscosity +25 % here, where its nu_min floor does not bind yet: mixing
+    run out further than a no-slip base (measured +18.8 % here, +21 % with the arithmetic shear
+    edges used before 2026-12-17; asserted > 3 %), with
+    either wall law (face_viscosity +22.6 % here, where its nu_min floor does not bind yet: mixing
     the wall viscosity by volume fraction (I.37) scales the friction of a partly filled toe cell
     by its sand fraction, which mu_wall x pressure does not), and
     a viscosity ceiling nu_max = 0.01 m^2/s instead of 1 turns the pile visco-plastic (Fig. II.16):
@@ -112,10 +113,12 @@ def test_c4_smooth_base_and_nu_max_coarse(c4_coarse):
 
 def test_c4_predicted_viscosity_takes_the_time_step_error_out_coarse(c4_coarse):
     """C4 48x20 for 0.5 s: with the granular viscosity and wall friction of the step's start
-    (``time.viscosity_passes = 0``, lagged) the runout at CFL 0.5 is 0.3652 m against 0.3595 m at
-    CFL 0.05 (1.6 %; 96x40: 4 %, validation/collapses.md); most of that is the lag of the
+    (``time.viscosity_passes = 0``, lagged) the runout at CFL 0.5 is 0.3639 m against 0.3553 m at
+    CFL 0.05 (2.4 %; 96x40: 4 %, validation/collapses.md); most of that is the lag of the
     rheology's pressure. With the default ``time.viscosity_passes = 1`` (viscosity and wall
-    friction of a predictor step's end) it is 0.3590 vs 0.3595 m (0.14 %). Asserted: < 0.5 % with
+    friction of a predictor step's end) it is 0.3569 vs 0.3553 m (0.43 %; 0.14 % with the
+    arithmetic shear edges used before 2026-12-17, whose two runs came out 0.3590 and 0.3595 m,
+    lagged 0.3652 m). Asserted: < 0.5 % with
     the predictor, and the lagged CFL 0.5 run > 1 % away from the same reference (so the
     predictor is what closes the gap)."""
     runs = {}
@@ -264,10 +267,10 @@ def cylinder_runs(tmp_path_factory):
 def test_yield_criteria_shapes_coarse(cylinder_runs):
     """The coarse version of the C2 shape claims (Figs. I.6, I.9; validation/collapses.py runs
     them at 1.67-2.5 mm): the tall column's final piles differ between the criteria by several
-    per cent (thesis: about 5 %; measured 4.5 / 4.5 % by the volume between the surfaces here,
+    per cent (thesis: about 5 %; measured 4.9 / 5.1 % by the volume between the surfaces here,
     asserted within 2.5-10 %), Mohr-Coulomb and Matsuoka-Nakai overlap while Drucker-Prager
-    differs (MC-MN 0.16 %), and the low column's difference is a fraction of the tall one's
-    (0.97 / 1.04 % here; the thesis' < 1 % by max dz/h0 is a validation claim)."""
+    differs (MC-MN 0.26 %), and the low column's difference is a fraction of the tall one's
+    (0.94 / 1.08 % here; the thesis' < 1 % by max dz/h0 is a validation claim)."""
     from slidewave.analysis.profile import read_profile_csv, shape_difference
 
     prof = {k: read_profile_csv(out / "analysis" / "pile_profile.csv") for k, (out, s) in cylinder_runs.items()}
@@ -343,7 +346,8 @@ def test_ring_does_not_collide_at_the_centre(ring_coarse):
     """The thesis (sec. I.4.2) says that this ring (r_i = 2.5 h0) does not collide at the centre.
     With basal_pressure = "cell" the inner front's last one-cell layer creeps into the axis
     (0 m at 0.5 s at 72 x 24 and at 144 x 48, with harmonic edge viscosities); with the default
-    "wall" it stops (measured 0.130 m at 72 x 24). Asserted: the inner front stays beyond 0.05 m,
+    "wall" it stops (measured 0.125 m at 72 x 24; 0.130 m with the arithmetic shear edges used
+    before 2026-12-17). Asserted: the inner front stays beyond 0.05 m,
     volume to 1e-10."""
     out, s = ring_coarse
     assert s["status"] == "completed"
@@ -356,7 +360,8 @@ def test_ring_does_not_collide_at_the_centre(ring_coarse):
 def test_ring_collapse_shows_both_signs_of_the_lode_angle(ring_coarse):
     """Unlike a cylinder (only negative angles, max -1.0 deg at 60 x 24), the ring shows
     triaxial extension where its inner front converges and compression outside. Measured at
-    72 x 24 with outputs every 0.05 s: -19.5 ... 29.3 deg (flowing cells, ||D|| > 0.1 1/s).
+    72 x 24 with outputs every 0.05 s: -17.4 ... 28.0 deg (flowing cells, ||D|| > 0.1 1/s; -19.5 ...
+    29.3 deg with the arithmetic shear edges used before 2026-12-17).
     Asserted: below -10 and above +15 deg. The thesis' full -30 ... 30 is the xfail below."""
     lo, hi = _slide_lode_range(ring_coarse[0])
     print(f"C3 coarse: Lode {lo:.1f}..{hi:.1f} deg")
@@ -364,22 +369,23 @@ def test_ring_collapse_shows_both_signs_of_the_lode_angle(ring_coarse):
 
 
 @pytest.mark.xfail(strict=True, reason="C3 must-show not met: the compressive side stays short of -25 deg "
-                   "(72 x 24, outputs every 0.05 s: -19.5 ... 29.3 deg)")
+                   "(72 x 24, outputs every 0.05 s: -17.4 ... 28.0 deg)")
 def test_ring_collapse_spans_the_full_lode_range(ring_coarse):
     """Thesis sec. I.4.2: the ring shows the full range -30 ... 30 deg (asserted: <= -25, >= 25)."""
     lo, hi = _slide_lode_range(ring_coarse[0])
     assert lo <= -25.0 and hi >= 25.0
 
 
-@pytest.mark.parametrize("edge, lo, hi", [("auto", 0.8, 1.1), ("harmonic", 50.0, None)])
+@pytest.mark.parametrize("edge, lo, hi", [("auto", 0.8, 1.1), ("arithmetic", 0.8, 1.1), ("harmonic", 50.0, None)])
 def test_slope_below_the_friction_angle_creeps_at_nu_max(tmp_path, edge, lo, hi):
     """A 4 cm Drucker-Prager layer (phi = 36.5 deg) on a 20 deg cut-cell ramp is below yield
     everywhere (tan 20 deg = 0.36 < sin phi = 0.595): a Newtonian film at nu_max = 1 m2/s, whose
     steady kinetic energy is rho (g sin(theta) / nu_max)^2 h^5 L / 15 = 4.68e-5 J/m. With the
-    default edge viscosity (arithmetic in granular runs) it creeps at that (measured 0.94 of it at
-    0.1 s; the end walls hold the ends). With harmonic edge means the partly filled surface cells,
-    whose centres see almost no pressure, switch off their neighbours' shear and the surface slides
-    off (measured 407 times the creep energy): the check that this test can tell the two apart."""
+    default edge viscosity ("layered" in granular runs) it creeps at that (measured 0.947 of it at
+    0.1 s; arithmetic edges 0.94; the end walls hold the ends). With harmonic edge means the partly
+    filled surface cells, whose centres see almost no pressure, switch off their neighbours' shear
+    and the surface slides off (measured 407-429 times the creep energy): the check that this test
+    can tell them apart."""
     case = load_case(Path(__file__).parent / "cases" / "creep_ramp.toml", [f'physics.edge_viscosity="{edge}"'])
     s = run_case(case, tmp_path, progress=False)
     h, theta = 0.04, np.radians(20.0)

@@ -182,3 +182,74 @@ def test_wall_edge_viscosity_side_mean():
     assert np.allclose(np.asarray(a[0]), 1.0) and np.allclose(np.asarray(a[-1]), 1e-5)  # corners / side
     p = V._edge_eta(eta, 0, 1, periodic=(True, False), side_mean=True)
     assert np.allclose(np.asarray(p[:, 1:-1]), np.asarray(V._edge_eta(eta, 0, 1, periodic=(True, False))[:, 1:-1]))
+
+
+def test_layered_edge_mean_values():
+    """The "layered" shear-edge mean: the arithmetic mean on a flat interface (a layer's top, so
+    partly filled surface cells keep their shear), about twice the weak viscosity where only one
+    of the four cells is stiff (arithmetic: a quarter of the stiff one), 0 next to a solid."""
+    s, a = 1.0, 1e-5
+    # axis 0 x axis 1 cells; the interior edge (1, 1) sees cells [0:2, 0:2]
+    cases = {
+        "uniform": ([[s, s, s], [s, s, s]], s, s),
+        "flat top": ([[s, a, a], [s, a, a]], 0.5 * (s + a), 0.5 * (s + a)),
+        "one stiff corner": ([[s, a, a], [a, a, a]], None, 0.25 * s + 0.75 * a),
+        "diagonal": ([[s, a, a], [a, s, s]], 0.5 * (s + a), 0.5 * (s + a)),
+        "solid corner": ([[0.0, s, s], [s, s, s]], 0.0, 0.0),
+    }
+    for name, (cells, want, arith) in cases.items():
+        eta = jnp.asarray(np.array(cells))
+        lay = float(V._edge_eta(eta, 0, 1, mean="layered")[1, 1])
+        ari = float(V._edge_eta(eta, 0, 1, mean="arithmetic")[1, 1])
+        assert ari == pytest.approx(arith, rel=1e-12, abs=1e-300), name
+        if want is None:  # two layers (s + a) / 2 and a in series, either way: ~2a
+            assert 1.9 * a < lay < 2.1 * a, name
+        else:
+            assert lay == pytest.approx(want, rel=1e-12, abs=1e-300), name
+
+
+@pytest.mark.parametrize("mean", ["arithmetic", "layered"])
+def test_staircase_surface_edges_and_viscous_conditioning(mean):
+    """A slide (eta 1430 Pa s) under a staircase surface in air at dt = 1e-3 s. Arithmetic edge
+    means make each convex stair corner's edge stiff while two of its faces lie between air cells:
+    those two can move at zero shear on it, a mode held only by air's mass (Jacobi-scaled
+    eigenvalue ~ rho_air V / dt over the edge's stiffness). Measured: smallest scaled eigenvalue
+    6.8e-4 (arithmetic), 5.4e-2 (layered; harmonic 5.7e-2), multigrid CG 23 and 9 iterations.
+    At C4 288x112 at rest the same mode took the final viscous solve from 14 to 183 iterations."""
+    g = Grid(N, (0.0, 0.0), (0.5, 0.25))
+    sides = (("no_slip", "no_slip"), ("no_slip", "free_slip"))
+    X, Y = g.mesh()
+    slide = Y < 0.15 - 0.3 * X
+    rho = jnp.asarray(np.where(slide, 1430.0, 1.0))
+    eta = jnp.asarray(np.where(slide, 1430.0, 1.5e-5))
+    mask = []
+    for d in range(2):
+        m = np.ones(g.face_shape(d))
+        m[st.sl(2, d, 0)] = m[st.sl(2, d, -1)] = 0
+        mask.append(jnp.asarray(m))
+    mask, rf, dt = tuple(mask), face_density(rho), 1e-3
+    solver = V.ViscousSolver(g, sides, 1e-9, 500, edge_mean=mean)
+    lv = solver.levels(rf, eta, dt, mask)
+    shapes = [g.face_shape(0), g.face_shape(1)]
+    n0 = int(np.prod(shapes[0]))
+
+    def flat_apply(v):
+        y = solver.op.apply(lv[0], (v[:n0].reshape(shapes[0]), v[n0:].reshape(shapes[1])))
+        return jnp.concatenate([y[0].ravel(), y[1].ravel()])
+
+    ntot = n0 + int(np.prod(shapes[1]))
+    A = np.asarray(jax.vmap(flat_apply)(jnp.eye(ntot))).T
+    unknown = np.concatenate([np.asarray(m).ravel() for m in mask]) > 0
+    A = A[np.ix_(unknown, unknown)]
+    dinv = 1.0 / np.sqrt(np.diag(A))
+    lam_min = np.linalg.eigvalsh(dinv[:, None] * A * dinv[None, :])[0]
+    rhs = (jnp.zeros(shapes[0]), -9.81 * rf[1] * jnp.asarray(solver.face_volume(1)) * mask[1])
+    z = tuple(jnp.zeros(s) for s in shapes)
+    _, info = jax.jit(solver.solve)(rf, eta, dt, mask, rhs, z, z)
+    print(f"{mean}: smallest Jacobi-scaled eigenvalue {lam_min:.2e}, CG iterations {int(info.iterations)}")
+    assert bool(info.converged)
+    if mean == "arithmetic":
+        # the mode's eigenvalue is about M_air / (the edge's stiffness): rho_air h^2 / dt / (eta_s / 4)
+        assert lam_min < 2e-3 and int(info.iterations) > 15
+    else:
+        assert lam_min > 2e-2 and int(info.iterations) <= 12

@@ -43,6 +43,7 @@ from slidewave.analysis.profile import (film_free_difference, on_ref_columns, pi
 from slidewave.io.atomic import atomic_write_text
 from slidewave.io.case import Physics, Time, load_case
 from slidewave.io.vtk import read_pvd, read_vtr
+from slidewave.models.two_component import edge_mean
 from slidewave.rheology.friction import barker_gray_C
 from slidewave.runner import run_case
 
@@ -156,8 +157,9 @@ def run(name, key, overrides=()) -> Run:
     out = S["out"] / name
     case = load_case(examples_dir() / f"{CASES[key][0]}.toml", list(overrides))
     done = out / "summary.json"
-    cached = (not S["force"] and done.exists() and same_case(out / "case.toml", case)
-              and json.loads(done.read_text()).get("status") == "completed")
+    old = json.loads(done.read_text()) if done.exists() else {}
+    cached = (not S["force"] and old.get("status") == "completed"
+              and same_case(out / "case.toml", case, old.get("edge_viscosity")))
     if cached:
         s = json.loads(done.read_text())
     else:
@@ -187,14 +189,37 @@ def _lagged(toml_text: str) -> bool:
                    for ln in toml_text.splitlines())
 
 
-def same_case(path, case) -> bool:
-    """Whether the run folder's case.toml is ``case`` as written by this code. A run made before
+def _edge_line(toml_text: str, resolved: str) -> str:
+    """The case's physics.edge_viscosity line replaced by the mean it resolved to."""
+    return "".join(f'edge_viscosity = "{resolved}"\n' if ln.startswith("edge_viscosity = ") else ln
+                   for ln in toml_text.splitlines(keepends=True))
+
+
+def _old_edge_mean(toml_text: str, recorded: str | None) -> str:
+    """The shear-edge mean a run used: summary.json's "edge_viscosity" where it records it; runs
+    from before (2026-12-14 ... 2026-12-17, all granular here) resolved "auto" to arithmetic."""
+    if recorded:
+        return recorded
+    for ln in toml_text.splitlines():
+        if ln.startswith("edge_viscosity = "):
+            v = ln.split("=", 1)[1].strip().strip('"')
+            return "arithmetic" if v == "auto" else v
+    return "harmonic"  # before the field existed (such runs fail the text match anyway)
+
+
+def same_case(path, case, edge_recorded: str | None = None) -> bool:
+    """Whether the run folder's case.toml is ``case`` as written by this code, comparing the
+    shear-edge mean by what it resolved to (``edge_recorded``: the run's summary.json value,
+    None for runs older than it), so a run whose "auto" meant arithmetic edges does not pass as a
+    layered one, and does pass for an explicit "arithmetic" case. A run made before
     a field of NEUTRAL_NEW_FIELDS existed, which lacks its line, still matches when the case has
     that field at the value such a run had. Anything else must match exactly: an older default
     (e.g. the harmonic edges before physics.edge_viscosity) must not pass as the current one."""
     if not path.exists():
         return False
     old, new = path.read_text(), case.to_toml()
+    old = _edge_line(old, _old_edge_mean(old, edge_recorded))
+    new = _edge_line(new, edge_mean(case.physics.edge_viscosity, granular=True))
     if old == new:
         return True
     old_lines = old.splitlines(keepends=True)
@@ -1019,7 +1044,47 @@ def pressure_modes():
     return sec
 
 
-EXPERIMENTS = {f.__name__: f for f in (criteria_a05, criteria_a2, criteria_ring, shape_measures, dissipation, shear_bands, grid_c4, grid_a05,
+ARITH = ['physics.edge_viscosity="arithmetic"']
+
+
+def edge_means():
+    """C4 with the default "layered" shear-edge means against the arithmetic ones they replaced
+    (2026-12-17): the viscous solver's cost and the piles, on the coarse grid and the grid-study
+    grids. The arithmetic runs are those made while "auto" meant arithmetic (renamed *_arith)."""
+    sec = Section("Shear-edge viscosity: layered vs arithmetic means (C4)",
+                  ["run"] + RUN_COLS + ["viscous CG mean (max)", "in steps s", "runout m", "height m",
+                                        "max dz/h0 vs arithmetic"])
+    sec.notes.append("Arithmetic edge means make the edge at each convex corner of a staircase surface stiff "
+                     "while two of its faces lie between air cells; those two can move at zero shear on it, a "
+                     "mode held only by air's mass, which the component-wise multigrid smoother cannot reach "
+                     "(tests/test_solvers.py: Jacobi-scaled smallest eigenvalue 6.8e-4 against 5.4e-2). Layered "
+                     "means (two layers in series, the stiffer orientation) equal the arithmetic mean on a flat "
+                     "interface and are weak where only one corner is stiff.")
+    grids = ([] if S["quick"] else [[48, 20]]) + G("grid_c4")  # 48x20: the thesis-mode grid
+    worst, cost = 0.0, []
+    for c in grids:
+        a, b = c4_run(c, "arith", ARITH), c4_run(c)
+        d = shape_difference(profile(b), profile(a), 0.1)[0]
+        worst = max(worst, d)
+        for r in (a, b):
+            it = r.s["solver_iterations"]["viscous"]
+            sec.rows.append([r.name] + r.cols() + [f"{it['mean']:.1f} ({it['max']})", f"{r.s['step_time_s']:.0f}",
+                                                   f3(r.probe["runout"]), f3(r.probe["height"]),
+                                                   "" if r is a else pct(d)])
+        cost.append((c, a, b))
+        sec.claims.append(Claim(f"{c[0]}x{c[1]}: runout layered vs arithmetic",
+                                f"{f3(b.probe['runout'])} vs {f3(a.probe['runout'])} m "
+                                f"({pct(rel(b.probe['runout'], a.probe['runout']))}), max dz/h0 {pct(d)}", "report", None))
+    c, a, b = cost[-1]
+    ia, ib = (r.s["solver_iterations"]["viscous"]["mean"] for r in (a, b))
+    sec.claims.append(Claim(f"{c[0]}x{c[1]}: final viscous CG iterations per step, layered vs arithmetic",
+                            f"{ib:.1f} vs {ia:.1f} (x{ia / ib:.1f}); time in steps {b.s['step_time_s']:.0f} vs "
+                            f"{a.s['step_time_s']:.0f} s", "report (separate runs on a shared host: see "
+                            "benchmarks/RESULTS.md for timings of record)", None))
+    return sec
+
+
+EXPERIMENTS = {f.__name__: f for f in (edge_means, criteria_a05, criteria_a2, criteria_ring, shape_measures, dissipation, shear_bands, grid_c4, grid_a05,
                                       timestep, viscosity_passes, thesis_mode, pressure_modes, nu_max, smooth_base, friction_models, c4_timing, c4_pressure,
                                       runout_scaling, reproducibility)}
 
@@ -1070,7 +1135,8 @@ def write_report(args, names, sections, t0):
              f"{' --only ' + ','.join(names) if args.only else ''}` in {time.perf_counter() - t0:.0f} s "
              f"({'coarse --quick grids: numbers are not the thesis resolution' if args.quick else 'full resolution'}). "
              f"Runs in `{shown(args.out)}`, with physics.basal_pressure = \"{phys.basal_pressure}\" and "
-             f"physics.edge_viscosity = \"{phys.edge_viscosity}\", time.viscosity_passes = "
+             f"physics.edge_viscosity = \"{phys.edge_viscosity}\" ({edge_mean(phys.edge_viscosity, True)} shear "
+             f"edges in these granular cases), time.viscosity_passes = "
              f"{Time.model_fields['viscosity_passes'].default}, time.predicted_pressure_gradient = "
              f"{str(Time.model_fields['predicted_pressure_gradient'].default).lower()} (the defaults). Claims: {count['PASS']} PASS, "
              f"{count['FAIL']} FAIL, {count['INFO']} INFO."), ""]

@@ -579,6 +579,8 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
             # first solve of the friction Picard pass
             "predictor": {"pressure": _iteration_stats(stats.p_pred), "viscous": _iteration_stats(stats.v_pred)},
         },
+        # the shear-edge mean "auto" resolved to (physics.edge_viscosity): what a rerun must match
+        "edge_viscosity": model.vsolve.edge_mean,
         "volumes": {c: {"initial": float(vol0[k]), "final": float(vol1[k])} for k, c in enumerate(components)},
         "probes": pw.final_values(),
         "cell_steps_per_s": grid.ncells * len(stats.dts) / stats.t_step if stats.t_step > 0 else None,

@@ -540,13 +540,16 @@ class Physics(_Model):
                             'granular material only), so layers one or two cells thick keep their basal friction; '
                             '"cell" uses the cell-centre pressure and harmonic wall edges (the behaviour before the '
                             'option existed)')
-    edge_viscosity: Literal["auto", "harmonic", "arithmetic"] = Field(
-        "auto", description='"auto" (default), "harmonic" or "arithmetic": the viscosity on the shear edges, from the '
-                            'four cells around each. "harmonic" is right for Newtonian layers (stresses in series), '
-                            'but lets one weak cell, e.g. a partly filled granular surface cell with almost no '
-                            'pressure, switch off its neighbours\' shear, so a granular surface slides off slopes '
-                            'below the friction angle; "arithmetic" (the thesis\' face interpolation) holds them. '
-                            '"auto": arithmetic in cases with a granular material, harmonic otherwise')
+    edge_viscosity: Literal["auto", "harmonic", "arithmetic", "layered"] = Field(
+        "auto", description='"auto" (default), "harmonic", "arithmetic" or "layered": the viscosity on the shear '
+                            'edges, from the four cells around each. "harmonic" is right for Newtonian layers '
+                            '(stresses in series), but lets one weak cell, e.g. a partly filled granular surface '
+                            'cell with almost no pressure, switch off its neighbours\' shear, so a granular surface '
+                            'slides off slopes below the friction angle; "arithmetic" (the thesis\' face '
+                            'interpolation) holds them but makes the edges at a staircase surface\'s corners stiff '
+                            'between air faces, which slows the viscous solver ~10x; "layered" (two layers in '
+                            'series, the stiffer orientation) holds them too without that. "auto": layered in cases '
+                            'with a granular material, harmonic otherwise')
 
 
 class Time(_Model):

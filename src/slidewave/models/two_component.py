@@ -97,7 +97,7 @@ class Physics:
     effective_pressure: str = "total"
     p_hydrostatic: object = None  # cell field p_hs (Pa) of II.35 for "total_minus_hydrostatic"
     basal_pressure: str = "wall"  # "wall": rheology pressure at the wall in wall-adjacent cells
-    edge_viscosity: str = "auto"  # shear-edge mean: "harmonic", "arithmetic", "auto" (arithmetic if granular)
+    edge_viscosity: str = "auto"  # shear-edge mean: "harmonic", "arithmetic", "layered", "auto" (layered if granular)
 
 
 @dataclass(frozen=True)
@@ -131,10 +131,11 @@ class Numerics:
 
 
 def edge_mean(edge_viscosity: str, granular: bool) -> str:
-    """The shear-edge mean a case gets: "harmonic" or "arithmetic" ("auto": arithmetic with a
-    granular material, whose partly filled surface cells a harmonic mean would let slide)."""
+    """The shear-edge mean a case gets: "harmonic", "arithmetic" or "layered" ("auto": layered
+    with a granular material, whose partly filled surface cells a harmonic mean would let slide;
+    see viscous._edge_eta)."""
     if edge_viscosity == "auto":
-        return "arithmetic" if granular else "harmonic"
+        return "layered" if granular else "harmonic"
     return edge_viscosity
 
 
@@ -165,10 +166,9 @@ class Model:
         granular = any(m is not None for m in physics.viscosity_models)
         self.passes = numerics.viscosity_passes if granular else 0
         self.basal_wall = physics.basal_pressure == "wall" and granular
-        self.edge_arithmetic = edge_mean(physics.edge_viscosity, granular) == "arithmetic"
         self.vsolve = ViscousSolver(grid, sides, numerics.viscous_tol, numerics.max_iter,
                                     precond_dtype=numerics.preconditioner, side_mean=self.basal_wall,
-                                    edge_arithmetic=self.edge_arithmetic)
+                                    edge_mean=edge_mean(physics.edge_viscosity, granular))
         self._wall_head = self._wall_half_cell_head()
         self.face_vol = tuple(jnp.asarray(_volume(grid, (d,))) for d in range(grid.ndim))
         self.area = tuple(jnp.asarray(grid.face_area(d)) for d in range(grid.ndim))

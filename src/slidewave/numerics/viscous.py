@@ -8,7 +8,7 @@ edges (shear strains), and A u = M u + grad Phi / 2 ... = M u + B^T K B u.
 - normal strains D_dd = du_d/dx_d at cells, K = 2 eta_c V_c;
 - hoop strain D_tt = u_r / r at cells (axisymmetric), K = 2 eta_c V_c;
 - shear strains D_de = (du_d/dx_e + du_e/dx_d)/2 on the edges, K = 4 eta_e V_e with eta_e the
-  harmonic mean of the cells touching the edge (arithmetic in granular runs, see _edge_eta) and
+  harmonic mean of the cells touching the edge (in granular runs "layered", see _edge_eta) and
   V_e the dual (edge) volume, halved on walls;
 - walls through ghost values (no-slip: ghost = -u, free-slip / open / axis: ghost = +u);
 - fixed faces (walls, inlets, open-boundary normals, solid faces) are removed by a mask.
@@ -189,15 +189,32 @@ def _scaled(c: VLevel, s) -> VLevel:
                       diag=tuple(x / s for x in c.diag))
 
 
-def _edge_eta(eta, d: int, e: int, periodic: tuple = (), side_mean: bool = False, arithmetic: bool = False):
-    """Viscosity on each (d, e) edge: the harmonic mean of the four cells touching it, or with
-    ``arithmetic`` their arithmetic mean (0 wherever one of them is 0, i.e. solid).
+def _series(a, b):
+    """Two equal layers in series: the harmonic mean of two viscosities (0 if both are)."""
+    return 2.0 * a * b / jnp.where(a + b > 0, a + b, 1.0)
 
-    The harmonic mean is right for a Newtonian viscosity jump along the edge (layered flow:
-    the stresses are in series). For a granular material it lets one weak cell switch off the
-    shear of its neighbours: a partly filled surface cell, whose centre sees almost no pressure
-    and so almost no yield stress, then slides off a slope far below the friction angle. The
-    arithmetic mean is the face interpolation of the thesis' finite-volume code.
+
+def _edge_eta(eta, d: int, e: int, periodic: tuple = (), side_mean: bool = False, mean: str = "harmonic"):
+    """Viscosity on each (d, e) edge from the four cells touching it (0 wherever one of them is 0,
+    i.e. solid, except for the harmonic mean, which is 0 there anyway).
+
+    ``mean``:
+    - "harmonic": right for a Newtonian viscosity jump along the edge (layered flow: the stresses
+      are in series). For a granular material it lets one weak cell switch off the shear of its
+      neighbours: a partly filled surface cell, whose centre sees almost no pressure and so almost
+      no yield stress, then slides off a slope far below the friction angle.
+    - "arithmetic": the mean of the four, the face interpolation of the thesis' finite-volume code.
+      It holds such slopes, but an edge with one stiff corner among three air cells becomes stiff
+      while two of its four faces (one per component) lie between air cells only. Those two can
+      move together at zero shear on the edge (du_d/dx_e = -du_e/dx_d): a mode whose energy is
+      air's against a diagonal that is the slide's, one per corner of a staircase surface. The
+      component-wise smoother cannot reach them, so CG needs ~10x the iterations (C4 288x112 at
+      rest: 183 against 14; viscous CG 62 per step on average).
+    - "layered": the 2x2 block as two layers in series, each the arithmetic mean of its two cells,
+      taking the stiffer of the two orientations (layers along d or along e). Equal to the
+      arithmetic mean on a plane interface between two uniform layers (a layer's top, a flat
+      surface), so a layer's partly filled surface cells still hold their slope; weak (about
+      twice the weak viscosity) where only one corner is stiff, which removes the mode above.
 
     Edges on a domain side (edge-replicated) see the two cells beside them along that side.
     With ``side_mean`` those take the arithmetic mean of the two instead: both cells touch the
@@ -216,11 +233,19 @@ def _edge_eta(eta, d: int, e: int, periodic: tuple = (), side_mean: bool = False
             idx = [slice(None)] * n
             idx[d], idx[e] = sd, se
             corners.append(x[tuple(idx)])
-    if arithmetic:
-        low = functools.reduce(jnp.minimum, corners)
-        out = jnp.where(low > 0, 0.25 * sum(corners), 0.0)
-    else:
+    if mean == "harmonic":
         out = 4.0 / sum(1.0 / c for c in corners)
+    else:
+        low = functools.reduce(jnp.minimum, corners)
+        if mean == "arithmetic":
+            out = 0.25 * sum(corners)
+        elif mean == "layered":
+            c00, c01, c10, c11 = corners  # (d, e) offsets (0, 0), (0, 1), (1, 0), (1, 1)
+            out = jnp.maximum(_series(0.5 * (c00 + c10), 0.5 * (c01 + c11)),  # layers along e
+                              _series(0.5 * (c00 + c01), 0.5 * (c10 + c11)))  # layers along d
+        else:
+            raise ValueError(f"edge mean {mean!r}: harmonic, arithmetic or layered")
+        out = jnp.where(low > 0, out, 0.0)
     if not side_mean:
         return out
     for wall, along in ((e, d), (d, e)):
@@ -236,13 +261,13 @@ class ViscousSolver:
     """Level hierarchy and GMG-preconditioned CG for the implicit viscous step."""
 
     def __init__(self, grid: Grid, sides: Sides, tol: float, max_iter: int, coarsest_cells: int = 128,
-                 precond_dtype: str = "float32", side_mean: bool = False, edge_arithmetic: bool = False):
+                 precond_dtype: str = "float32", side_mean: bool = False, edge_mean: str = "harmonic"):
         from .pressure import n_levels
 
         self.grid, self.sides, self.tol, self.max_iter = grid, sides, tol, max_iter
         self.precond_dtype = precond_dtype
         self.side_mean = side_mean  # arithmetic wall-edge viscosity (see _edge_eta)
-        self.edge_arithmetic = edge_arithmetic  # arithmetic instead of harmonic edge means (see _edge_eta)
+        self.edge_mean = edge_mean  # "harmonic", "arithmetic" or "layered" (see _edge_eta)
         self.op = ViscousOperator(grid, sides)
         self.nlev = n_levels(grid.shape, coarsest_cells)
         self.grids = [grid]
@@ -260,7 +285,7 @@ class ViscousSolver:
             Kh = Kc / jnp.asarray(g.centers(0).reshape(-1, 1) ** 2)
         else:
             Kh = jnp.zeros(())
-        Ke = tuple(4.0 * _edge_eta(eta, d, e, self.op.periodic, self.side_mean, self.edge_arithmetic) * jnp.asarray(_volume(g, (d, e))) for d, e in _pairs(nd))
+        Ke = tuple(4.0 * _edge_eta(eta, d, e, self.op.periodic, self.side_mean, self.edge_mean) * jnp.asarray(_volume(g, (d, e))) for d, e in _pairs(nd))
         if shear_inv:  # the dual (edge) area spans centroid to centroid: L_de L_ed instead of h_e h_d
             Ke = tuple(k / (a_de * g.dx[e] * a_ed * g.dx[d]) for k, (a_de, a_ed), (d, e) in zip(Ke, shear_inv, _pairs(nd)))
         red = tuple(jnp.asarray(st.parity(g.face_shape(d)) == 0, dtype=jnp.float64) for d in range(nd))
