@@ -122,11 +122,12 @@ def test_viscous_operator_spd_and_solves_1e8_contrast(axisym):
     assert np.abs(uu - ud).max() / np.abs(ud).max() < 1e-8
 
 
-def test_viscous_float32_preconditioner_keeps_float64_accuracy_at_1e8_contrast():
+def _slide_in_air(inside):
+    """A slide (rho 1430 kg/m3, eta 1430 Pa s) where ``inside(X, Y)`` in air (rho 1, eta 1.5e-5)
+    on the 0.5 x 0.25 m box, walls fixed: (grid, sides, eta, mask, face density)."""
     g = Grid(N, (0.0, 0.0), (0.5, 0.25))
     sides = (("no_slip", "no_slip"), ("no_slip", "free_slip"))
-    X, Y = g.mesh()
-    slide = (X < 0.2) & (Y < 0.1)
+    slide = inside(*g.mesh())
     rho = jnp.asarray(np.where(slide, 1430.0, 1.0))
     eta = jnp.asarray(np.where(slide, 1430.0, 1.5e-5))
     mask = []
@@ -134,7 +135,11 @@ def test_viscous_float32_preconditioner_keeps_float64_accuracy_at_1e8_contrast()
         m = np.ones(g.face_shape(d))
         m[st.sl(2, d, 0)] = m[st.sl(2, d, -1)] = 0
         mask.append(jnp.asarray(m))
-    mask, rf = tuple(mask), face_density(rho)
+    return g, sides, eta, tuple(mask), face_density(rho)
+
+
+def test_viscous_float32_preconditioner_keeps_float64_accuracy_at_1e8_contrast():
+    g, sides, eta, mask, rf = _slide_in_air(lambda X, Y: (X < 0.2) & (Y < 0.1))
     out = {}
     for pc in ("float32", "float64"):
         solver = V.ViscousSolver(g, sides, 1e-11, 300, precond_dtype=pc)
@@ -216,18 +221,8 @@ def test_staircase_surface_edges_and_viscous_conditioning(mean):
     eigenvalue ~ rho_air V / dt over the edge's stiffness). Measured: smallest scaled eigenvalue
     6.8e-4 (arithmetic), 5.4e-2 (layered; harmonic 5.7e-2), multigrid CG 23 and 9 iterations.
     At C4 288x112 at rest the same mode took the final viscous solve from 14 to 183 iterations."""
-    g = Grid(N, (0.0, 0.0), (0.5, 0.25))
-    sides = (("no_slip", "no_slip"), ("no_slip", "free_slip"))
-    X, Y = g.mesh()
-    slide = Y < 0.15 - 0.3 * X
-    rho = jnp.asarray(np.where(slide, 1430.0, 1.0))
-    eta = jnp.asarray(np.where(slide, 1430.0, 1.5e-5))
-    mask = []
-    for d in range(2):
-        m = np.ones(g.face_shape(d))
-        m[st.sl(2, d, 0)] = m[st.sl(2, d, -1)] = 0
-        mask.append(jnp.asarray(m))
-    mask, rf, dt = tuple(mask), face_density(rho), 1e-3
+    g, sides, eta, mask, rf = _slide_in_air(lambda X, Y: Y < 0.15 - 0.3 * X)
+    dt = 1e-3
     solver = V.ViscousSolver(g, sides, 1e-9, 500, edge_mean=mean)
     lv = solver.levels(rf, eta, dt, mask)
     shapes = [g.face_shape(0), g.face_shape(1)]
