@@ -547,9 +547,9 @@ class Physics(_Model):
                             'cell with almost no pressure, switch off its neighbours\' shear, so a granular surface '
                             'slides off slopes below the friction angle; "arithmetic" (the thesis\' face '
                             'interpolation) holds them but makes the edges at a staircase surface\'s corners stiff '
-                            'between air faces, which slows the viscous solver ~10x; "layered" (two layers in '
-                            'series, the stiffer orientation) holds them too without that. "auto": layered in cases '
-                            'with a granular material, harmonic otherwise')
+                            'between air faces, which slowed the viscous solver up to 13x (C4 at rest); "layered" '
+                            '(two layers in series, the stiffer orientation) holds them too without that. "auto": '
+                            'layered in cases with a granular material, harmonic otherwise')
 
 
 class Time(_Model):
