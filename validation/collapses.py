@@ -1076,6 +1076,13 @@ def edge_means():
                                 f"{f3(b.probe['runout'])} vs {f3(a.probe['runout'])} m "
                                 f"({pct(rel(b.probe['runout'], a.probe['runout']))}), max dz/h0 {pct(d)}", "report", None))
     c, a, b = cost[-1]
+    others = [("predicted pressure gradient", c4_run(c, "ppg", PPG)), ("lagged", c4_run(c, "vp0", vp(0)))]
+    sec.claims.append(Claim(f"{c[0]}x{c[1]}, CFL 0.5: p noise median (max), layered edges",
+                            "; ".join(f"{label} " + "%.2f (%.2f)" % r.p_noise + f", runout {f3(r.probe['runout'])} m"
+                                      for label, r in [("default", b)] + others)
+                            + "; arithmetic default " + "%.2f (%.2f)" % a.p_noise,
+                            "report (a median of 1 or more is a grid-scale pressure mode that persists, sec. II.8.3; "
+                            "the pressure_modes experiment has the CFL 0.1 runs)", None))
     ia, ib = (r.s["solver_iterations"]["viscous"]["mean"] for r in (a, b))
     sec.claims.append(Claim(f"{c[0]}x{c[1]}: final viscous CG iterations per step, layered vs arithmetic",
                             f"{ib:.1f} vs {ia:.1f} (x{ia / ib:.1f}); time in steps {b.s['step_time_s']:.0f} vs "
