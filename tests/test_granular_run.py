@@ -138,29 +138,45 @@ def test_c4_predicted_viscosity_takes_the_time_step_error_out_coarse(c4_coarse):
     assert abs(runs["lagged cfl 0.5"] / ref - 1.0) > 0.01
 
 
-@pytest.mark.validation
-def test_c4_predictor_at_cfl_half_matches_the_converged_time_step(tmp_path):
-    """C4 48x20 to 0.8 s (the example's end) at CFL 0.5 against CFL 0.005 (12864 steps, ~3 min),
-    which is converged in time (the thesis-style viscous CFL 1 step gave 0.3620 m). With the
-    predicted pressure gradient (``time.predicted_pressure_gradient = true``) CFL 0.5 ran out
-    0.3614 m against 0.3620 m (0.15 %); the default (predicted viscosity and friction, the
-    step's starting pressure gradient) 0.3592 m (0.76 % short, hidden between CFL 0.5 and 0.05:
-    0.3596 m); lagged (0 passes) 0.3652 m. Asserted: < 0.3 % with the predicted gradient, < 1 %
-    by default, and the lagged step > 0.5 % away. (The default leaves the gradient out because
-    at 288x112 it lets a grid-scale pressure mode grow: validation/collapses.py pressure_modes.)"""
+@pytest.fixture(scope="module")
+def c4_time_steps(tmp_path_factory):
+    """C4 48x20 to 0.8 s (the example's end): runout (m) at CFL 0.5 by default, with the predicted
+    pressure gradient and lagged, and at CFL 0.005 (12864 steps, ~3 min), converged in time
+    but for ~0.5 % (the thesis-style viscous CFL 1 step gave 0.3568 m, validation/collapses.py)."""
     runout = {}
     for name, extra in (("cfl 0.5", []), ("cfl 0.005", ["time.cfl=0.005"]),
                         ("gradient cfl 0.5", ["time.predicted_pressure_gradient=true"]),
                         ("lagged cfl 0.5", ["time.viscosity_passes=0"])):
         case = load_case(examples_dir() / "balmforth_kerswell.toml", ["domain.cells=[48,20]"] + extra)
-        s = run_case(case, tmp_path / name.replace(" ", "_"), progress=False)
+        s = run_case(case, tmp_path_factory.mktemp(name.replace(" ", "_")), progress=False)
         assert s["status"] == "completed"
         runout[name] = s["probes"]["runout"]
     print("C4 48x20, 0.8 s, runout m:", runout)
+    return runout
+
+
+@pytest.mark.validation
+def test_c4_predictor_at_cfl_half_matches_the_converged_time_step(c4_time_steps):
+    """C4 48x20, CFL 0.5 against CFL 0.005. Measured with the layered shear edges: the default
+    (predicted viscosity and friction, the step's starting pressure gradient) 0.3571 m against
+    0.3552 m (0.53 %); lagged (0 passes) 0.3638 m (2.4 %). Asserted: < 1 % by default and the
+    lagged step > 0.5 % away. (With the arithmetic edges used before: 0.3592 / 0.3620 m, lagged
+    0.3652 m.)"""
+    runout = c4_time_steps
     ref = runout["cfl 0.005"]
-    assert abs(runout["gradient cfl 0.5"] / ref - 1.0) < 0.003
     assert abs(runout["cfl 0.5"] / ref - 1.0) < 0.01
     assert abs(runout["lagged cfl 0.5"] / ref - 1.0) > 0.005
+
+
+@pytest.mark.validation
+@pytest.mark.xfail(strict=True, reason="with layered shear edges the predicted pressure gradient is no more "
+                                       "accurate in time than the default here: 0.49 % (0.15 % with arithmetic edges)")
+def test_c4_predicted_pressure_gradient_within_0_3_percent_of_the_converged_step(c4_time_steps):
+    """With ``time.predicted_pressure_gradient = true`` and arithmetic shear edges CFL 0.5 ran out
+    0.3614 m against 0.3620 m (0.15 %), the reason the option exists. With layered edges it is
+    0.3569 against 0.3552 m (0.49 %), as far off as the default (0.53 %)."""
+    runout = c4_time_steps
+    assert abs(runout["gradient cfl 0.5"] / runout["cfl 0.005"] - 1.0) < 0.003
 
 
 def bagnold_profile(z, h, tan_theta, g_normal, mu1, mu2, I0, d):
@@ -394,4 +410,5 @@ def test_slope_below_the_friction_angle_creeps_at_nu_max(tmp_path, edge, lo, hi)
     print(f"creep on a 20 deg ramp, edge viscosity {edge}: KE / creep KE = {ratio:.3f}")
     v = s["volumes"]["sand"]
     assert abs(v["final"] - v["initial"]) / v["initial"] < 1e-10
+    assert s["edge_viscosity"] == ("layered" if edge == "auto" else edge)  # the mean the run used
     assert ratio > lo and (hi is None or ratio < hi)

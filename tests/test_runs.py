@@ -37,6 +37,7 @@ def test_dam_break_conserves_each_component(dam_break_run):
     for key in ("slidewave_version", "case", "cells", "steps", "sim_time_s", "wall_time_s", "compile_time_s",
                 "dt", "volumes", "probes"):
         assert key in on_disk
+    assert on_disk["edge_viscosity"] == "harmonic"  # "auto" in a Newtonian-only case
     assert (out / "fields.pvd").exists() and (out / "probes" / "front.csv").exists()
 
 

@@ -208,8 +208,8 @@ def _edge_eta(eta, d: int, e: int, periodic: tuple = (), side_mean: bool = False
       while two of its four faces (one per component) lie between air cells only. Those two can
       move together at zero shear on the edge (du_d/dx_e = -du_e/dx_d): a mode whose energy is
       air's against a diagonal that is the slide's, one per corner of a staircase surface. The
-      component-wise smoother cannot reach them, so CG needs ~10x the iterations (C4 288x112 at
-      rest: 183 against 14; viscous CG 62 per step on average).
+      component-wise smoother cannot reach them, so CG needs more iterations: C4 288x112 once
+      settled 183 against 14 with "layered", 62.4 against 11.3 per step over the run.
     - "layered": the 2x2 block as two layers in series, each the arithmetic mean of its two cells,
       taking the stiffer of the two orientations (layers along d or along e). Equal to the
       arithmetic mean on a plane interface between two uniform layers (a layer's top, a flat
