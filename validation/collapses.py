@@ -161,7 +161,7 @@ def run(name, key, overrides=()) -> Run:
     cached = (not S["force"] and old.get("status") == "completed"
               and same_case(out / "case.toml", case, old.get("edge_viscosity")))
     if cached:
-        s = json.loads(done.read_text())
+        s = old
     else:
         print(f"  running {name} ...", flush=True)
         s = run_case(case, out, progress=False)
@@ -1061,11 +1061,10 @@ def edge_means():
                      "means (two layers in series, the stiffer orientation) equal the arithmetic mean on a flat "
                      "interface and are weak where only one corner is stiff.")
     grids = ([] if S["quick"] else [[48, 20]]) + G("grid_c4")  # 48x20: the thesis-mode grid
-    worst, cost = 0.0, []
+    cost = []
     for c in grids:
         a, b = c4_run(c, "arith", ARITH), c4_run(c)
         d = shape_difference(profile(b), profile(a), 0.1)[0]
-        worst = max(worst, d)
         for r in (a, b):
             it = r.s["solver_iterations"]["viscous"]
             sec.rows.append([r.name] + r.cols() + [f"{it['mean']:.1f} ({it['max']})", f"{r.s['step_time_s']:.0f}",
