@@ -114,11 +114,13 @@ class Numerics:
     preconditioner: str = "float32"  # precision of the multigrid V-cycles (the CGs are float64)
     viscosity_passes: int = 1  # predictor steps the granular viscosity and friction come from
     # time.predicted_pressure_gradient: the final solve also takes the predictor's pressure
-    # gradient, and its projection corrects from that pressure. More accurate in time on coarse
-    # grids (C4 48x20 CFL 0.5 vs 0.005: -0.15 % instead of -0.76 %), but at C4's thesis
-    # resolution (288x112) it lets a grid-scale pressure mode grow from t = 0.15 s (a diagonal
-    # line of cells at negative pressure and nu_min, sec. II.8.3's pressure oscillations; the
-    # mu(I) of Table II.1 is ill-posed at every I) that reshapes the pile. So it is off by default
+    # gradient, and its projection corrects from that pressure. Measured with arithmetic shear
+    # edges: more accurate in time on coarse grids (C4 48x20 CFL 0.5 vs 0.005: -0.15 % instead of
+    # -0.76 %), but at C4's thesis resolution (288x112) it let a grid-scale pressure mode grow
+    # from t = 0.15 s (a diagonal line of cells at negative pressure and nu_min, sec. II.8.3's
+    # pressure oscillations; the mu(I) of Table II.1 is ill-posed at every I) that reshaped the
+    # pile. With the layered edges now used neither holds at CFL 0.5 (48x20: +0.49 % against the
+    # default's +0.53 %; 288x112 p noise 0.34 against 3.10), and it stays off by default
     predicted_gradient: bool = False
     # relative residual of the predictor solves (solver.predictor_tol): their velocity and pressure
     # only feed the final solve's viscosity and friction (and its pressure gradient with
@@ -341,8 +343,9 @@ class Model:
         # predicted_gradient: the final solve's momentum takes the predicted pressure's gradient
         # too, and the projection corrects from that pressure (one base for p and its increment:
         # an increment on the old pressure with the new gradient ran C4 48x20 out 5 % short).
-        # C4 48x20 runout at CFL 0.5 / 0.05 / 0.005: 0.3592 / 0.3596 / 0.3620 m without (the
-        # default), 0.3614 / 0.3608 / 0.3620 m with it; see Numerics.predicted_gradient
+        # C4 48x20 runout at CFL 0.5 / 0.05 / 0.005 with arithmetic edges: 0.3592 / 0.3596 / 0.3620 m
+        # without (the default), 0.3614 / 0.3608 / 0.3620 m with it; with layered edges 0.3571 /
+        # 0.3556 / 0.3552 m without, 0.3569 m with it at CFL 0.5; see Numerics.predicted_gradient
         s_fin = self.pressure_base(s, p_rheo)
         u_visc, eta, vinfo, pre = self.viscous(s_fin, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
                                                x0=u_pred)
