@@ -54,13 +54,13 @@ def test_check_names_the_edge_viscosity_in_use(example, overrides, shown):
 
 
 @pytest.mark.parametrize("example, overrides, shown", [
-    ("balmforth_kerswell.toml", [], "1 (predicted granular viscosity; predictor CG tolerance 0.0001)"),
-    ("balmforth_kerswell.toml", ["time.viscosity_passes=2", "solver.predictor_tol=1e-6"],
-     "2 (predicted granular viscosity; predictor CG tolerance 1e-06)"),
+    ("balmforth_kerswell.toml", [], "2 (predicted granular viscosity; predictor CG tolerance 0.0001)"),
+    ("balmforth_kerswell.toml", ["time.viscosity_passes=1", "solver.predictor_tol=1e-6"],
+     "1 (predicted granular viscosity; predictor CG tolerance 1e-06)"),
     ("balmforth_kerswell.toml", ["time.predicted_pressure_gradient=true"],
-     "1 (predicted granular viscosity; predicted pressure gradient; predictor CG tolerance 0.0001)"),
+     "2 (predicted granular viscosity; predicted pressure gradient; predictor CG tolerance 0.0001)"),
     ("balmforth_kerswell.toml", ["time.viscosity_passes=0"], "0 (lagged granular viscosity)"),
-    ("dam_break.toml", [], "1 (no granular material: not used)"),
+    ("dam_break.toml", [], "2 (no granular material: not used)"),
     ("dam_break.toml", ["time.viscosity_passes=0"], "0"),
 ])
 def test_check_names_the_viscosity_passes(example, overrides, shown):

@@ -645,31 +645,36 @@ def timestep():
 
 
 def viscosity_passes():
-    """The time-step pairs again with other ``time.viscosity_passes``: 0 takes the granular
-    viscosity, wall friction and momentum pressure gradient at the step's start (lagged), the
-    default 1 and 2 at a predictor step's end velocity and pressure."""
+    """The time-step pairs again with the other ``time.viscosity_passes``: 0 takes the granular
+    viscosity, wall friction and momentum pressure gradient at the step's start (lagged), N >= 1
+    at the N-th predictor step's end velocity and pressure (default 2 since 2026-12-17, 1 before)."""
     sec = Section("Time step and the predicted viscosity (time.viscosity_passes)", ["run"] + PAIR_COLS,
                   notes=[PAIR_NOTE])
     c4, a05 = G("coarse_c4"), G("coarse_a05")
     default = (c4_run(c4), crit_run("a05", a05))
+    nd = default[0].case.time.viscosity_passes
     tol = default[0].case.solver.predictor_tol
-    sec.notes.append("With time.viscosity_passes = N (default 1) each step is first taken N times as a "
-                     f"predictor (loose tolerance {tol:g}), and the granular viscosity and wall friction of the final "
-                     "solve come from the last predictor's velocity and pressure; N = 0 takes them at the step's start "
-                     "(lagged). With time.predicted_pressure_gradient = true (\"ppg\" runs) the final solve's momentum "
-                     "also takes the predictor's pressure gradient and its projection corrects from that pressure: "
-                     "more accurate in time here, but see the pressure-oscillation section for the thesis resolution.")
-    pairs = [("C4, 0 passes (lagged)", c4_run(c4, "vp0", vp(0)), c4_run(c4, "vp0_cfl0.05", vp(0) + ["time.cfl=0.05"])),
-             ("C4, 2 passes", c4_run(c4, "vp2", vp(2)), c4_run(c4, "cfl0.05", ["time.cfl=0.05"])),
-             ("C4, predicted pressure gradient", c4_run(c4, "ppg", PPG), c4_run(c4, "ppg_cfl0.05", PPG + ["time.cfl=0.05"])),
-             ("a05 DP, 0 passes (lagged)", crit_run("a05", a05, "DP", vp(0), "_vp0"),
-              crit_run("a05", a05, "DP", vp(0) + ["time.cfl=0.05"], "_vp0_cfl0.05")),
-             ("a05 DP, predicted pressure gradient", crit_run("a05", a05, "DP", PPG, "_ppg"),
-              crit_run("a05", a05, "DP", PPG + ["time.cfl=0.05"], "_ppg_cfl0.05"))]
-    for (label, a, b), base in zip(pairs, (default[0],) * 3 + (default[1],) * 2):
+    sec.notes.append(f"With time.viscosity_passes = N (default {nd}) each step is first taken N times as a "
+                     f"predictor (loose tolerance {tol:g}), each from the last one's end, and the granular viscosity "
+                     "and wall friction of the final solve come from the last predictor's velocity and pressure; N = 0 "
+                     "takes them at the step's start (lagged). With time.predicted_pressure_gradient = true (\"ppg\" "
+                     "runs) the final solve's momentum also takes the predictor's pressure gradient and its projection "
+                     "corrects from that pressure.")
+    other = [n for n in (0, 1, 2) if n != nd]
+    name = lambda n: "0 passes (lagged)" if n == 0 else f"{n} pass{'es' if n > 1 else ''}"  # noqa: E731
+    pairs = [(f"C4, {name(n)}", c4_run(c4, f"vp{n}", vp(n)), c4_run(c4, f"vp{n}_cfl0.05", vp(n) + ["time.cfl=0.05"]))
+             for n in other]
+    pairs.append(("C4, predicted pressure gradient", c4_run(c4, "ppg", PPG), c4_run(c4, "ppg_cfl0.05", PPG + ["time.cfl=0.05"])))
+    nc4 = len(pairs)
+    pairs += [(f"a05 DP, {name(n)}", crit_run("a05", a05, "DP", vp(n), f"_vp{n}"),
+               crit_run("a05", a05, "DP", vp(n) + ["time.cfl=0.05"], f"_vp{n}_cfl0.05")) for n in other]
+    pairs.append(("a05 DP, predicted pressure gradient", crit_run("a05", a05, "DP", PPG, "_ppg"),
+                  crit_run("a05", a05, "DP", PPG + ["time.cfl=0.05"], "_ppg_cfl0.05")))
+    for i, (label, a, b) in enumerate(pairs):
+        base = default[0] if i < nc4 else default[1]
         ch, d, ff, _, _ = pair_rows(sec, a, b, 0.1)
         sec.claims.append(Claim(f"{label}: runout change CFL 0.5 -> 0.05", f"{pct(ch)} (shape {pct(d[0])}; "
-                                f"{pct(ff)} where both are >= 1.5 cells thick; default (1 pass) at CFL 0.5: runout "
+                                f"{pct(ff)} where both are >= 1.5 cells thick; default ({name(nd)}) at CFL 0.5: runout "
                                 f"{f3(base.probe['runout'])} m)", "report (the default's is in the time-step section)", None))
         n, n0 = a.case.time.viscosity_passes, base.case.time.viscosity_passes
         if a.case.time.predicted_pressure_gradient:
@@ -682,20 +687,22 @@ def viscosity_passes():
                                 f"(predictors at tolerance {a.case.solver.predictor_tol:g}, warm-started"
                                 f"{'; the lagged run solves twice for its wall friction' if friction and not n else ''}); "
                                 f"final viscous solve {vit(a):.1f} / {vit(base):.1f} CG iterations; steps {a.s['steps']} / "
-                                f"{base.s['steps']}; wall {a.s['wall_time_s']:.0f} / {base.s['wall_time_s']:.0f} s, not "
-                                f"comparable unless both ran on the same quiet host", "report", None))
+                                f"{base.s['steps']}; time in steps {a.s['step_time_s']:.0f} / {base.s['step_time_s']:.0f} s, "
+                                f"not comparable unless both ran on the same quiet host", "report", None))
     # the criteria's shape difference at a = 1/2 moved with dt (criteria_a05): does the predictor move it?
     mn = [(crit_run("a05", a05, "DP", ex, t), crit_run("a05", a05, "MN", ex, t)) for ex, t in ((vp(0), "_vp0"), ([], ""))]
     d = [shape_difference(profile(b), profile(a), 0.1) for a, b in mn]
-    sec.claims.append(Claim(f"a05 {a05[0]}x{a05[1]}: shape MN vs DP, lagged / 1 pass", f"max dz/h0 {pct(d[0][0])} / "
+    sec.claims.append(Claim(f"a05 {a05[0]}x{a05[1]}: shape MN vs DP, lagged / {name(nd)}", f"max dz/h0 {pct(d[0][0])} / "
                             f"{pct(d[1][0])}, L1(h) {pct(d[0][1])} / {pct(d[1][1])}", "report (thesis: < 1 %)", None))
-    # against the thesis-style step (viscous CFL 1, dt ~ 1e-5 s; the default 1 pass): lagged vs 1 pass
+    # against the thesis-style step (viscous CFL 1, dt ~ 1e-5 s; the default passes)
     for label, mk in (("C4", lambda t, ex: c4_run(G("thesis_c4"), t, ex)),
                       ("a05 DP", lambda t, ex: crit_run("a05", G("thesis_a05"), "DP", ex, "" if t == "base" else "_" + t))):
         ref = mk("vcfl1", ["time.viscous_cfl=1"])
-        rows = [(r, shape_difference(profile(r), profile(ref), 0.1)) for r in (mk("vp0", vp(0)), mk("base", []), mk("ppg", PPG))]
-        sec.claims.append(Claim(f"{label} {ref.s['cells'][0]}x{ref.s['cells'][1]}: lagged / 1 pass / 1 pass with the predicted "
-                                "pressure gradient at CFL 0.5 against viscous CFL 1",
+        rows = [(r, shape_difference(profile(r), profile(ref), 0.1))
+                for r in [mk(f"vp{n}", vp(n)) for n in other] + [mk("base", []), mk("ppg", PPG)]]
+        sec.claims.append(Claim(f"{label} {ref.s['cells'][0]}x{ref.s['cells'][1]}: "
+                                + " / ".join(name(n) for n in other) + f" / default ({name(nd)}) / the default with the "
+                                "predicted pressure gradient at CFL 0.5 against viscous CFL 1",
                                 "runout " + " / ".join(f3(r.probe["runout"]) for r, _ in rows) + f" vs {f3(ref.probe['runout'])} m; "
                                 "max dz/h0 " + " / ".join(pct(d[0]) for _, d in rows) + "; L1(h) " +
                                 " / ".join(pct(d[1]) for _, d in rows), "report", None))

@@ -559,12 +559,13 @@ class Time(_Model):
     dt_init: float = Field(1e-4, gt=0, description="first step > 0 (s), <= dt_max")
     viscous_cfl: float | None = Field(None, gt=0, description="viscous Courant number > 0 (III.45); omitted: none")
     max_steps: int | None = Field(None, gt=0, description="integer > 0; omitted: no limit")
-    viscosity_passes: int = Field(1, ge=0, le=3, description="integer 0 ... 3: predictor steps per time step for the "
-                                                             "granular viscosity and wall friction; 1 (default) runs "
-                                                             "the step once as a predictor and takes them at its end "
-                                                             "velocity and pressure (costs a loose viscous and "
-                                                             "pressure solve), 0 takes them at the step's start "
-                                                             "(lagged)")
+    viscosity_passes: int = Field(2, ge=0, le=3, description="integer 0 ... 3: predictor steps per time step for the "
+                                                             "granular viscosity and wall friction; N >= 1 runs the "
+                                                             "step N times as a predictor (each a loose viscous and "
+                                                             "pressure solve, each from the last one's end velocity "
+                                                             "and pressure) and takes them at the last one's end; "
+                                                             "2 (default) halves 1's time-step error in C4, 0 takes "
+                                                             "them at the step's start (lagged)")
     predicted_pressure_gradient: bool = Field(
         False, description="true or false: with viscosity_passes >= 1, the final solve also takes the "
                            "predictor's pressure gradient (more accurate in time on coarse grids; at C4's "

@@ -112,7 +112,7 @@ class Numerics:
     max_iter: int = 300
     limiter: str = "van_leer"
     preconditioner: str = "float32"  # precision of the multigrid V-cycles (the CGs are float64)
-    viscosity_passes: int = 1  # predictor steps the granular viscosity and friction come from
+    viscosity_passes: int = 2  # predictor steps the granular viscosity and friction come from
     # time.predicted_pressure_gradient: the final solve also takes the predictor's pressure
     # gradient, and its projection corrects from that pressure. Measured with arithmetic shear
     # edges: more accurate in time on coarse grids (C4 48x20 CFL 0.5 vs 0.005: -0.15 % instead of
