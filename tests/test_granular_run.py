@@ -115,10 +115,10 @@ def test_c4_predicted_viscosity_takes_the_time_step_error_out_coarse(c4_coarse):
     """C4 48x20 for 0.5 s: with the granular viscosity and wall friction of the step's start
     (``time.viscosity_passes = 0``, lagged) the runout at CFL 0.5 is 0.3639 m against 0.3553 m at
     CFL 0.05 (2.4 %; 96x40: 4 %, validation/collapses.md); most of that is the lag of the
-    rheology's pressure. With the default ``time.viscosity_passes = 1`` (viscosity and wall
-    friction of a predictor step's end) it is 0.3569 vs 0.3553 m (0.43 %; 0.14 % with the
-    arithmetic shear edges used before 2026-12-17, whose two runs came out 0.3590 and 0.3595 m,
-    lagged 0.3652 m). Asserted: < 0.5 % with
+    rheology's pressure. With the default ``time.viscosity_passes = 2`` (viscosity and wall
+    friction of the second predictor step's end) it is 0.3560 vs 0.3553 m (0.19 %; one pass:
+    0.3569 m, 0.44 %; with one pass and the arithmetic shear edges used before 2026-12-17,
+    0.3590 against 0.3595 m, lagged 0.3652 m). Asserted: < 0.5 % with
     the predictor, and the lagged CFL 0.5 run > 1 % away from the same reference (so the
     predictor is what closes the gap)."""
     runs = {}
@@ -142,7 +142,8 @@ def test_c4_predicted_viscosity_takes_the_time_step_error_out_coarse(c4_coarse):
 def c4_time_steps(tmp_path_factory):
     """C4 48x20 to 0.8 s (the example's end): runout (m) at CFL 0.5 by default, with the predicted
     pressure gradient and lagged, and at CFL 0.005 (12864 steps, ~3 min), converged in time
-    but for ~0.5 % (the thesis-style viscous CFL 1 step gave 0.3568 m, validation/collapses.py)."""
+    but for its start, which only steps of the viscous-CFL-1 size resolve (that step gave 0.3568 m
+    with one pass, validation/collapses.py; README "Status")."""
     runout = {}
     for name, extra in (("cfl 0.5", []), ("cfl 0.005", ["time.cfl=0.005"]),
                         ("gradient cfl 0.5", ["time.predicted_pressure_gradient=true"]),
@@ -158,10 +159,10 @@ def c4_time_steps(tmp_path_factory):
 @pytest.mark.validation
 def test_c4_predictor_at_cfl_half_matches_the_converged_time_step(c4_time_steps):
     """C4 48x20, CFL 0.5 against CFL 0.005. Measured with the layered shear edges: the default
-    (predicted viscosity and friction, the step's starting pressure gradient) 0.3571 m against
-    0.3552 m (0.53 %); lagged (0 passes) 0.3638 m (2.4 %). Asserted: < 1 % by default and the
-    lagged step > 0.5 % away. (With the arithmetic edges used before: 0.3592 / 0.3620 m, lagged
-    0.3652 m.)"""
+    (viscosity and friction of the second predictor pass, the step's starting pressure gradient)
+    0.3562 m against 0.3552 m (0.29 %; with one pass 0.3571 against 0.3552 m, 0.53 %); lagged
+    (0 passes) 0.3638 m (2.4 %). Asserted: < 1 % by default and the lagged step > 0.5 % away.
+    (One pass with the arithmetic edges used before: 0.3592 / 0.3620 m, lagged 0.3652 m.)"""
     runout = c4_time_steps
     ref = runout["cfl 0.005"]
     assert abs(runout["cfl 0.5"] / ref - 1.0) < 0.01
@@ -169,12 +170,12 @@ def test_c4_predictor_at_cfl_half_matches_the_converged_time_step(c4_time_steps)
 
 
 @pytest.mark.validation
-@pytest.mark.xfail(strict=True, reason="with layered shear edges the predicted pressure gradient is no more "
-                                       "accurate in time than the default here: 0.49 % (0.15 % with arithmetic edges)")
 def test_c4_predicted_pressure_gradient_within_0_3_percent_of_the_converged_step(c4_time_steps):
-    """With ``time.predicted_pressure_gradient = true`` and arithmetic shear edges CFL 0.5 ran out
-    0.3614 m against 0.3620 m (0.15 %), the reason the option exists. With layered edges it is
-    0.3569 against 0.3552 m (0.49 %), as far off as the default (0.53 %)."""
+    """With ``time.predicted_pressure_gradient = true`` and arithmetic shear edges (one pass) CFL
+    0.5 ran out 0.3614 m against 0.3620 m (0.15 %), the reason the option exists. With layered
+    edges and one pass it was 0.3569 against 0.3552 m (0.49 %, a strict xfail then); with the
+    default two passes 0.3561 against 0.3552 m (0.26 %), the default itself 0.29 %. Asserted:
+    < 0.3 %."""
     runout = c4_time_steps
     assert abs(runout["gradient cfl 0.5"] / runout["cfl 0.005"] - 1.0) < 0.003
 

@@ -564,13 +564,15 @@ class Time(_Model):
                                                              "step N times as a predictor (each a loose viscous and "
                                                              "pressure solve, each from the last one's end velocity "
                                                              "and pressure) and takes them at the last one's end; "
-                                                             "2 (default) halves 1's time-step error in C4, 0 takes "
+                                                             "2 (default) cuts 1's time-step error in C4 (96x40: "
+                                                             "1.09 -> 0.68 %), 0 takes "
                                                              "them at the step's start (lagged)")
     predicted_pressure_gradient: bool = Field(
         False, description="true or false: with viscosity_passes >= 1, the final solve also takes the "
-                           "predictor's pressure gradient (more accurate in time on coarse grids; at C4's "
-                           "thesis resolution it lets a grid-scale pressure oscillation grow, so false is the "
-                           "default)")
+                           "predictor's pressure gradient (more accurate in time on coarse grids with one pass and "
+                           "arithmetic edges, about as accurate as the default with two and layered ones; at "
+                           "C4's thesis resolution with arithmetic edges it let a grid-scale pressure "
+                           "oscillation grow, so false is the default)")
 
     @model_validator(mode="after")
     def _check(self):
