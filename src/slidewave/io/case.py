@@ -571,8 +571,8 @@ class Time(_Model):
         False, description="true or false: with viscosity_passes >= 1, the final solve also takes the "
                            "predictor's pressure gradient (more accurate in time on coarse grids with one pass and "
                            "arithmetic edges, about as accurate as the default with two and layered ones; at "
-                           "C4's thesis resolution with arithmetic edges it let a grid-scale pressure "
-                           "oscillation grow, so false is the default)")
+                           "C4's thesis resolution it lets a grid-scale pressure oscillation grow, with "
+                           "arithmetic edges and with two passes and layered edges, so false is the default)")
 
     @model_validator(mode="after")
     def _check(self):

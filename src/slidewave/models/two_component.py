@@ -119,8 +119,10 @@ class Numerics:
     # -0.76 %), but at C4's thesis resolution (288x112) it let a grid-scale pressure mode grow
     # from t = 0.15 s (a diagonal line of cells at negative pressure and nu_min, sec. II.8.3's
     # pressure oscillations; the mu(I) of Table II.1 is ill-posed at every I) that reshaped the
-    # pile. With the layered edges now used neither holds at CFL 0.5 (48x20: +0.49 % against the
-    # default's +0.53 %; 288x112 p noise 0.34 against 3.10), and it stays off by default
+    # pile. With layered edges and one pass neither held at CFL 0.5 (48x20: +0.49 % against the
+    # default's +0.53 %; 288x112 p noise 0.34 against 3.10); with the two passes now default it is
+    # 0.26 % against 0.29 % at 48x20 and the 288x112 mode is back (p noise 1.12 against 0.23),
+    # so it stays off by default
     predicted_gradient: bool = False
     # relative residual of the predictor solves (solver.predictor_tol): their velocity and pressure
     # only feed the final solve's viscosity and friction (and its pressure gradient with
