@@ -662,16 +662,13 @@ def viscosity_passes():
                      "corrects from that pressure.")
     other = [n for n in (0, 1, 2) if n != nd]
     name = lambda n: "0 passes (lagged)" if n == 0 else f"{n} pass{'es' if n > 1 else ''}"  # noqa: E731
-    pairs = [(f"C4, {name(n)}", c4_run(c4, f"vp{n}", vp(n)), c4_run(c4, f"vp{n}_cfl0.05", vp(n) + ["time.cfl=0.05"]))
-             for n in other]
-    pairs.append(("C4, predicted pressure gradient", c4_run(c4, "ppg", PPG), c4_run(c4, "ppg_cfl0.05", PPG + ["time.cfl=0.05"])))
-    nc4 = len(pairs)
-    pairs += [(f"a05 DP, {name(n)}", crit_run("a05", a05, "DP", vp(n), f"_vp{n}"),
-               crit_run("a05", a05, "DP", vp(n) + ["time.cfl=0.05"], f"_vp{n}_cfl0.05")) for n in other]
-    pairs.append(("a05 DP, predicted pressure gradient", crit_run("a05", a05, "DP", PPG, "_ppg"),
-                  crit_run("a05", a05, "DP", PPG + ["time.cfl=0.05"], "_ppg_cfl0.05")))
-    for i, (label, a, b) in enumerate(pairs):
-        base = default[0] if i < nc4 else default[1]
+    cfl = ["time.cfl=0.05"]
+    pairs = []  # (label, CFL 0.5 run, CFL 0.05 run, the default's CFL 0.5 run)
+    for case, mk, base in (("C4", lambda t, ex: c4_run(c4, t, ex), default[0]),
+                           ("a05 DP", lambda t, ex: crit_run("a05", a05, "DP", ex, "_" + t), default[1])):
+        pairs += [(f"{case}, {name(n)}", mk(f"vp{n}", vp(n)), mk(f"vp{n}_cfl0.05", vp(n) + cfl), base) for n in other]
+        pairs.append((f"{case}, predicted pressure gradient", mk("ppg", PPG), mk("ppg_cfl0.05", PPG + cfl), base))
+    for label, a, b, base in pairs:
         ch, d, ff, _, _ = pair_rows(sec, a, b, 0.1)
         sec.claims.append(Claim(f"{label}: runout change CFL 0.5 -> 0.05", f"{pct(ch)} (shape {pct(d[0])}; "
                                 f"{pct(ff)} where both are >= 1.5 cells thick; default ({name(nd)}) at CFL 0.5: runout "
@@ -706,7 +703,7 @@ def viscosity_passes():
                                 "runout " + " / ".join(f3(r.probe["runout"]) for r, _ in rows) + f" vs {f3(ref.probe['runout'])} m; "
                                 "max dz/h0 " + " / ".join(pct(d[0]) for _, d in rows) + "; L1(h) " +
                                 " / ".join(pct(d[1]) for _, d in rows), "report", None))
-    plot_profiles("viscosity_passes", [(r.name, profile(r), {}) for label, a, b in pairs if "lagged" in label for r in (a, b)],
+    plot_profiles("viscosity_passes", [(r.name, profile(r), {}) for label, a, b, _ in pairs if "lagged" in label for r in (a, b)],
                   "lagged viscosity, CFL 0.5 vs 0.05: final profiles")
     return sec
 
