@@ -644,6 +644,14 @@ def timestep():
     return sec
 
 
+def tagged_run(case, cells):
+    """(tag, overrides) -> that run of C4 ("C4") or C2 a = 1/2 with DP ("a05 DP") at ``cells``;
+    tag "base" is the case's own run (for a05 the criteria runs' name, without a suffix)."""
+    if case == "C4":
+        return lambda t, ex: c4_run(cells, t, ex)
+    return lambda t, ex: crit_run("a05", cells, "DP", ex, "" if t == "base" else "_" + t)
+
+
 def viscosity_passes():
     """The time-step pairs again with the other ``time.viscosity_passes``: 0 takes the granular
     viscosity, wall friction and momentum pressure gradient at the step's start (lagged), N >= 1
@@ -664,8 +672,7 @@ def viscosity_passes():
     name = lambda n: "0 passes (lagged)" if n == 0 else f"{n} pass{'es' if n > 1 else ''}"  # noqa: E731
     cfl = ["time.cfl=0.05"]
     pairs = []  # (label, CFL 0.5 run, CFL 0.05 run, the default's CFL 0.5 run)
-    for case, mk, base in (("C4", lambda t, ex: c4_run(c4, t, ex), default[0]),
-                           ("a05 DP", lambda t, ex: crit_run("a05", a05, "DP", ex, "_" + t), default[1])):
+    for case, mk, base in (("C4", tagged_run("C4", c4), default[0]), ("a05 DP", tagged_run("a05 DP", a05), default[1])):
         pairs += [(f"{case}, {name(n)}", mk(f"vp{n}", vp(n)), mk(f"vp{n}_cfl0.05", vp(n) + cfl), base) for n in other]
         pairs.append((f"{case}, predicted pressure gradient", mk("ppg", PPG), mk("ppg_cfl0.05", PPG + cfl), base))
     for label, a, b, base in pairs:
@@ -692,8 +699,7 @@ def viscosity_passes():
     sec.claims.append(Claim(f"a05 {a05[0]}x{a05[1]}: shape MN vs DP, lagged / {name(nd)}", f"max dz/h0 {pct(d[0][0])} / "
                             f"{pct(d[1][0])}, L1(h) {pct(d[0][1])} / {pct(d[1][1])}", "report (thesis: < 1 %)", None))
     # against the thesis-style step (viscous CFL 1, dt ~ 1e-5 s; the default passes)
-    for label, mk in (("C4", lambda t, ex: c4_run(G("thesis_c4"), t, ex)),
-                      ("a05 DP", lambda t, ex: crit_run("a05", G("thesis_a05"), "DP", ex, "" if t == "base" else "_" + t))):
+    for label, mk in (("C4", tagged_run("C4", G("thesis_c4"))), ("a05 DP", tagged_run("a05 DP", G("thesis_a05")))):
         ref = mk("vcfl1", ["time.viscous_cfl=1"])
         rows = [(r, shape_difference(profile(r), profile(ref), 0.1))
                 for r in [mk(f"vp{n}", vp(n)) for n in other] + [mk("base", []), mk("ppg", PPG)]]
