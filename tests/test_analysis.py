@@ -212,6 +212,26 @@ def test_runout_and_height():
     assert r == X[5]
 
 
+def test_front_at_thickness():
+    """On a cone h = 0.1 (1 - x / 0.2) sampled at 1 mm, the front at thickness t is 0.2 (1 - t / 0.1)
+    exactly (h is linear between centres); a film of constant thickness beyond the cone moves the
+    front only for thresholds below the film."""
+    from slidewave.analysis.profile import front_at_thickness
+
+    x = (np.arange(400) + 0.5) * 1e-3
+    h = np.clip(0.1 * (1 - x / 0.2), 0.0, None)
+    prof = {"x": x, "h": h, "z_surface": h}
+    for t in (0.002, 0.005, 0.05):
+        assert front_at_thickness(prof, t) == pytest.approx(0.2 * (1 - t / 0.1), rel=1e-12)
+    film = h.copy()
+    film[(x > 0.15) & (x < 0.3)] = np.maximum(h[(x > 0.15) & (x < 0.3)], 0.003)  # 3 mm to x = 0.3 m
+    pf = {"x": x, "h": film, "z_surface": film}
+    assert front_at_thickness(pf, 0.005) == pytest.approx(0.2 * (1 - 0.005 / 0.1), rel=1e-12)
+    assert front_at_thickness(pf, 0.002) == pytest.approx(0.2995 + 0.001 / 0.003 * 1e-3, rel=1e-12)
+    assert np.isnan(front_at_thickness(prof, 0.2))
+    assert front_at_thickness({"x": x, "h": np.full_like(x, 0.01)}, 0.005) == x[-1]
+
+
 def test_shape_difference_measures():
     """Two cones of height 0.1 m and radius 0.2 / 0.22 m (h = 0.1 (1 - r / R)) on 1 mm columns:
     the largest local difference, L1(h) and the volume between them, each against its closed form

@@ -38,8 +38,8 @@ import numpy as np
 from slidewave import cases as thesis_cases
 from slidewave import examples_dir
 from slidewave.analysis.granular import pressure_roughness
-from slidewave.analysis.profile import (film_free_difference, on_ref_columns, pile_profile, read_profile_csv,
-                                        runout_and_height, shape_difference)
+from slidewave.analysis.profile import (film_free_difference, front_at_thickness, on_ref_columns, pile_profile,
+                                        read_profile_csv, runout_and_height, shape_difference)
 from slidewave.io.atomic import atomic_write_text
 from slidewave.io.case import Physics, Time, load_case
 from slidewave.io.vtk import read_pvd, read_vtr
@@ -63,7 +63,14 @@ GRIDS = {  # name: (full, quick); cells must be multiples of 4 (so 80x32, not 90
     "coarse_c4": ([96, 40], [48, 20]), "coarse_a05": ([120, 48], [60, 24]),
     "thesis_c4": ([48, 20], [48, 20]), "thesis_a05": ([60, 24], [60, 24]),
     "timing_c4": ([288, 112], [96, 40]), "fine_ring": ([384, 128], [192, 64]),
-    "scaling_c4": ([320, 96], [160, 48])}  # on 0.8 x 0.24 m: dx 2.5 mm (quick 5 mm)
+    "scaling_c4": ([320, 96], [160, 48]),  # on 0.8 x 0.24 m: dx 2.5 mm (quick 5 mm)
+    # grid_c4 only: one grid finer than the thesis' (dx 1.30 x 1.25 mm), to see whether the toe's
+    # film keeps thinning; not in the other experiments that take grid_c4's finest
+    "grid_c4_finer": ([[384, 160]], [])}
+# the deposit's front where it is at least this thick [m] (5 grain diameters in C4, two cells of
+# the coarser grid of each grid study's finest pair): the toe's film, about two cells thick at
+# any grid, is left out
+FRONT_H = 0.005
 # Balmforth & Kerswell (2005) fits over their materials (abstract): (l_inf - L)/L ~ a^n and
 # H/h_inf ~ a^m, wide channels n = 0.9 +- 0.1, m = 0.6; narrow slots n = 0.65 +- 0.05, m = 0.5
 BK_RUNOUT = {"wide channels": (0.9, 0.1), "narrow slots": (0.65, 0.05)}
@@ -594,19 +601,44 @@ def shear_bands():
     return sec
 
 
+def toe_film(r: Run, p):
+    """Median thickness h [m] of the columns between the FRONT_H front and the runout probe:
+    the deposit's toe, a film where it is flat."""
+    x, h = np.asarray(p["x"]), np.asarray(p["h"])
+    on = (x > front_at_thickness(p, FRONT_H)) & (x <= r.probe["runout"])
+    return float(np.median(h[on])) if on.any() else float("nan")
+
+
 def grid(name, runs, label, h0):
-    sec = Section(f"Grid sensitivity: {label}", ["run"] + RUN_COLS + ["runout m", "height m", "max dz/h0 vs finest"])
+    mm = f"{1000 * FRONT_H:g} mm"
+    sec = Section(f"Grid sensitivity: {label}", ["run"] + RUN_COLS + ["runout m", f"front h >= {mm}, m", "toe h mm (cells)",
+                                                                       "height m", "max dz/h0 vs finest"])
     prof = [profile(r) for r in runs]
-    for r, p in zip(runs, prof):
-        sec.rows.append([r.name] + r.cols() + [f3(r.probe["runout"]), f3(r.probe["height"]), pct(shape_difference(p, prof[-1], h0)[0])])
+    fronts = [front_at_thickness(p, FRONT_H) for p in prof]
+    for r, p, fr in zip(runs, prof, fronts):
+        t = toe_film(r, p)
+        toe = "" if np.isnan(t) else f"{1000 * t:.2f} ({t / r.case.grid().dx[1]:.1f})"  # no column between: no toe
+        sec.rows.append([r.name] + r.cols() + [f3(r.probe["runout"]), f3(fr), toe,
+                                               f3(r.probe["height"]), pct(shape_difference(p, prof[-1], h0)[0])])
+    sec.notes.append(f"runout: the example's probe, the largest x where alpha > 0.5 at z = 2 mm; front h >= {mm}: the same "
+                     f"from the final profile where the deposit is at least {mm} thick (`front_at_thickness`); toe h: the "
+                     "median thickness of the columns between the two, in mm and in cells.")
     ch = rel(runs[-2].probe["runout"], runs[-1].probe["runout"])
     sec.claims.append(Claim("runout change between the two finest grids", pct(ch), "< 1 %", ch < 0.01))
+    if len(runs) > 3:
+        sec.claims.append(Claim("runout change, each grid to the next", ", ".join(
+            f"{a.s['cells'][0]}->{b.s['cells'][0]}: {pct(rel(a.probe['runout'], b.probe['runout']))}" for a, b in zip(runs, runs[1:])),
+            "report (does the change shrink with dx?)", None))
+    fch = rel(fronts[-2], fronts[-1])
+    sec.claims.append(Claim(f"front where the deposit is >= {mm} thick, change between the two finest grids",
+                            f"{pct(fch)} ({' / '.join(f3(f) for f in fronts)} m)",
+                            f"< 1 % (the runout without the toe's film thinner than {mm})", abs(fch) < 0.01))
     plot_profiles(name, [(r.name, p, {}) for r, p in zip(runs, prof)], f"{label}: final profiles")
     return sec
 
 
 def grid_c4():
-    return grid("grid_c4", [c4_run(c) for c in G("grid_c4")], "C4 Balmforth & Kerswell (Fig. II.17)", 0.1)
+    return grid("grid_c4", [c4_run(c) for c in G("grid_c4") + G("grid_c4_finer")], "C4 Balmforth & Kerswell (Fig. II.17)", 0.1)
 
 
 def grid_a05():
@@ -868,6 +900,13 @@ def c4_timing():
     for label, r, target, lo, hi in (("C4", c4, "about 0.4 s", 0.3, 0.5), ("a05", a05, "about 0.35 s", 0.25, 0.45)):
         ts = settle_time(r)
         sec.claims.append(Claim(f"{label}: runout within 1 mm of its final value after", f"{ts:.3f} s", f"{target} ({lo}-{hi} s)", lo <= ts <= hi))
+    # the same end without the toe's film: the FRONT_H front in the output frames (every 0.1 s)
+    fr = np.array([(t, front_at_thickness(profile(c4, t), FRONT_H)) for t, _ in read_pvd(c4.out / "fields.pvd")])
+    late = fr[fr[:, 0] >= 0.4 - 1e-9]
+    sec.claims.append(Claim(f"C4: front where the deposit is >= {1000 * FRONT_H:g} mm thick, from t = 0.4 s to the end",
+                            " / ".join(f"{f3(x)}" for x in late[:, 1]) + f" m at t = {late[0, 0]:.1f} ... {late[-1, 0]:.1f} s "
+                            f"(largest distance from the final {1000 * np.max(np.abs(late[:, 1] - fr[-1, 1])):.1f} mm)",
+                            "report (does the pile, without its film, end by 0.4 s?)", None))
     # a second measure of the end: the slide's kinetic energy (same case plus an energy probe)
     energy = with_probe("c4", {"name": "sand_energy", "type": "integral", "component": "sand", "quantity": "kinetic_energy"})
     ke = c4_run(G("timing_c4"), "energy", [energy])

@@ -13,7 +13,7 @@ import numpy as np
 from ..io.atomic import atomic_write_text
 
 __all__ = ["pile_profile", "write_profile_csv", "read_profile_csv", "runout_and_height", "main_body",
-           "on_ref_columns", "shape_difference", "film_free_difference"]
+           "on_ref_columns", "shape_difference", "film_free_difference", "front_at_thickness"]
 
 CSV_COLUMNS = ("x", "h", "z_surface")
 
@@ -113,6 +113,26 @@ def runout_and_height(profile, h_min_rel=0.01):
     if height <= 0.0:
         return float("nan"), 0.0
     return float(x[h > h_min_rel * height].max()), height
+
+
+def front_at_thickness(profile, thickness: float) -> float:
+    """Front of the deposit at a given thickness [m]: going outward from the thickest column,
+    the x (r in axisymmetric mode) where h first falls below ``thickness``, linear between
+    column centres. A runout that leaves out layers thinner than ``thickness``: where the
+    front is a film a cell or two thick, which thins as the grid is refined, a fixed
+    threshold above the film converges while the alpha > 0.5 extent does not. NaN if no
+    column is that thick; the last column's centre if h never falls below it.
+    """
+    h = np.asarray(profile["h"], dtype=float)
+    x = np.asarray(profile["x"], dtype=float)
+    if h.size == 0 or h.max() < thickness:
+        return float("nan")
+    top = int(np.argmax(h))
+    below = np.flatnonzero(h[top:] < thickness)
+    if below.size == 0:
+        return float(x[-1])
+    i = top + int(below[0])  # h[i - 1] >= thickness > h[i]
+    return float(x[i - 1] + (h[i - 1] - thickness) / (h[i - 1] - h[i]) * (x[i] - x[i - 1]))
 
 
 def main_body(p):
