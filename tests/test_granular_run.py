@@ -284,10 +284,11 @@ def cylinder_runs(tmp_path_factory):
 def test_yield_criteria_shapes_coarse(cylinder_runs):
     """The coarse version of the C2 shape claims (Figs. I.6, I.9; validation/collapses.py runs
     them at 1.67-2.5 mm): the tall column's final piles differ between the criteria by several
-    per cent (thesis: about 5 %; measured 4.9 / 5.1 % by the volume between the surfaces here,
-    asserted within 2.5-10 %), Mohr-Coulomb and Matsuoka-Nakai overlap while Drucker-Prager
-    differs (MC-MN 0.26 %), and the low column's difference is a fraction of the tall one's
-    (0.94 / 1.08 % here; the thesis' < 1 % by max dz/h0 is a validation claim)."""
+    per cent (thesis: about 5 %; measured 5.6 / 5.9 % by the volume between the surfaces here with
+    the filtered Lode strain rate, 4.9 / 5.1 % with the cell one; asserted within 2.5-10 %),
+    Mohr-Coulomb and Matsuoka-Nakai overlap while Drucker-Prager differs (MC-MN 0.32 %; cell
+    0.26 %), and the low column's difference is a fraction of the tall one's (0.88 / 0.97 %;
+    cell 0.94 / 1.08 %; the thesis' < 1 % by max dz/h0 is a validation claim)."""
     from slidewave.analysis.profile import read_profile_csv, shape_difference
 
     prof = {k: read_profile_csv(out / "analysis" / "pile_profile.csv") for k, (out, s) in cylinder_runs.items()}

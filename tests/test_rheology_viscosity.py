@@ -244,3 +244,36 @@ def test_nu_max_estimate():
     """(II.69) with eps = 1/10: H = 0.1 m gives about 1 m^2/s as the thesis states (II.3)."""
     assert nu_max_estimate(0.1) == pytest.approx(10 * math.sqrt(9.81 * 1e-3), rel=1e-12)
     assert 0.9 < nu_max_estimate(0.1) < 1.1
+
+
+def test_lode_angle_from_another_strain_rate():
+    """eta_raw(D, p, D_lode) takes ||D|| from D and only the Lode factor from D_lode: MC with
+    simple shear D and a triaxial-compression D_lode is the shear viscosity times g_MC(-30 deg)
+    (I.28); DP ignores D_lode."""
+    shear = np.zeros((3, 3))
+    shear[0, 1] = shear[1, 0] = 2.0                       # ||D|| = 2, theta = 0
+    txc = np.diag([-2.0, 1.0, 1.0])                       # theta = -30 deg
+    p = 1000.0
+    mc, dp = make_viscosity({"model": "mohr_coulomb", "phi": 36.5, **TRUNC}), MODELS["drucker_prager"]
+    mu = math.sin(math.radians(36.5))
+    g_txc = math.sqrt(3) / (math.sqrt(3) * math.cos(-math.pi / 6) + math.sin(-math.pi / 6) * mu)
+    assert float(mc.eta_raw(shear, p)) == pytest.approx(mu * p / 4.0, rel=1e-6)  # g = 1 in shear
+    assert float(mc.eta_raw(shear, p, txc)) == pytest.approx(mu * p * g_txc / 4.0, rel=1e-6)
+    assert float(mc.nu(shear, p, RHO, txc)) == pytest.approx(min(mu * p * g_txc / 4.0 / RHO, 1.0), rel=1e-6)
+    assert float(dp.eta_raw(shear, p, txc)) == float(dp.eta_raw(shear, p))
+
+
+def test_filtered_121():
+    """(1/4, 1/2, 1/4) along each grid axis: constants and linear fields pass unchanged inside,
+    a checkerboard along one axis vanishes inside, trailing (tensor) axes are not filtered."""
+    from slidewave.numerics.kinematics import filtered_121
+
+    i, k = np.meshgrid(np.arange(8.0), np.arange(6.0), indexing="ij")
+    lin = np.stack([2.0 * i - 3.0 * k + 1.0, np.ones_like(i)], axis=-1)  # (8, 6, 2)
+    out = np.asarray(filtered_121(jnp.asarray(lin), 2))
+    np.testing.assert_allclose(out[1:-1, 1:-1], lin[1:-1, 1:-1], rtol=0, atol=1e-13)
+    np.testing.assert_allclose(out[..., 1], 1.0, rtol=0, atol=1e-15)
+    chk = (-1.0) ** i
+    np.testing.assert_allclose(np.asarray(filtered_121(jnp.asarray(chk), 2))[1:-1], 0.0, atol=1e-15)
+    # the edge cells see themselves beyond the domain: 1 - 1/4 (1 + 1) ... at i = 0: (1/4 + 1/2) 1 - 1/4 = 1/2
+    np.testing.assert_allclose(np.asarray(filtered_121(jnp.asarray(chk), 2))[0], 0.5, atol=1e-15)

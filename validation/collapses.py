@@ -184,6 +184,8 @@ def run(name, key, overrides=()) -> Run:
 # existed (6944ac7 ... this field) took the predicted gradient: they are the "true" runs
 NEUTRAL_NEW_FIELDS = {
     "viscosity_passes = 0": lambda old: True,
+    'lode_strain_rate = "cell"': lambda old: True,  # the only behaviour before the field (2026-12-17)
+    'lode_strain_rate = "filtered"': lambda old: "mohr_coulomb" not in old and "matsuoka_nakai" not in old,
     "predictor_tol = 0.0001": lambda old: True,
     "predicted_pressure_gradient = false": lambda old: _lagged(old),
     "predicted_pressure_gradient = true": lambda old: not _lagged(old),
@@ -992,24 +994,29 @@ def runout_scaling():
     are the part of Fig. II.8's experiment this project can compare with."""
     cells = G("scaling_c4")
     sec = Section("Runout scaling over the aspect ratio, C4 material (Balmforth & Kerswell 2005)",
-                  ["run"] + RUN_COLS + ["a = H/L", "runout m", "(l - L)/L", "height m", "H/h"],
+                  ["run"] + RUN_COLS + ["a = H/L", "runout m", "(l - L)/L", f"front h >= {1000 * FRONT_H:g} mm, m", "height m", "H/h"],
                   notes=[f"Domain 0.8 x 0.24 m, {cells[0]}x{cells[1]} cells, the C4 case otherwise (mu(I), mu_wall = 0.317 on the "
                          "base), run to 1 s. Exponents by least squares over the three aspect ratios."])
-    L, pts, rough = 0.2, [], []
+    L, pts, rough, fronts = 0.2, [], [], []
     for H in SCALING_H:
         ov = ["domain.hi=[0.8,0.24]", f"initial.regions.0.hi=[0.2,{H}]", "time.end=1.0"]
         r = c4_run(cells, f"H{H:g}", ov)
         a, lr, hr = H / L, (r.probe["runout"] - L) / L, H / r.probe["height"]
         pts.append((a, lr, hr))
-        sec.rows.append([r.name] + r.cols() + [f"{a:g}", f3(r.probe["runout"]), f3(lr), f3(r.probe["height"]), f3(hr)])
+        fronts.append(front_at_thickness(profile(r), FRONT_H))
+        sec.rows.append([r.name] + r.cols() + [f"{a:g}", f3(r.probe["runout"]), f3(lr), f3(fronts[-1]), f3(r.probe["height"]), f3(hr)])
         # the same with a rough (no-slip) base: is the steep exponent the smooth base's sliding?
         q = c4_run(cells, f"H{H:g}_noslip", ov + ['boundaries.y_lo={type="no_slip"}'])
         rough.append((q.probe["runout"] - L) / L)
-        sec.rows.append([q.name] + q.cols() + [f"{a:g}", f3(q.probe["runout"]), f3(rough[-1]), f3(q.probe["height"]),
+        sec.rows.append([q.name] + q.cols() + [f"{a:g}", f3(q.probe["runout"]), f3(rough[-1]),
+                                                f3(front_at_thickness(profile(q), FRONT_H)), f3(q.probe["height"]),
                                                 f3(H / q.probe["height"])])
     la, lr, lh = (np.log(np.array(v)) for v in zip(*pts))
     n, m = np.polyfit(la, lr, 1)[0], np.polyfit(la, lh, 1)[0]
     n_rough = np.polyfit(la, np.log(rough), 1)[0]
+    n_front = np.polyfit(la, np.log((np.array(fronts) - L) / L), 1)[0]
+    sec.claims.append(Claim(f"runout exponent from the front where the deposit is >= {1000 * FRONT_H:g} mm thick (mu_wall base)",
+                            f"{n_front:.2f}", "report (without the toe's film, see the grid study)", None))
     sec.claims.append(Claim("runout exponent with a no-slip base instead of mu_wall = 0.317", f"{n_rough:.2f}",
                             "report (does the smooth base's sliding set the exponent?)", None))
     sec.claims.append(Claim("runout exponent n in (l_inf - L)/L ~ a^n", f"{n:.2f}",

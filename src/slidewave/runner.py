@@ -177,6 +177,7 @@ def build(case):
     phys = Physics(rho=rho, mu=mu, gravity=tuple(float(g) for g in case.gravity), viscosity_models=models,
                    effective_pressure=case.physics.effective_pressure,
                    basal_pressure=case.physics.basal_pressure, edge_viscosity=case.physics.edge_viscosity,
+                   lode_strain_rate=case.physics.lode_strain_rate,
                    p_hydrostatic=hydrostatic_pore_pressure(case, grid))
     t = case.time
     num = Numerics(cfl=t.cfl, dt_max=t.dt_max, dt_init=t.dt_init, viscous_cfl=t.viscous_cfl,

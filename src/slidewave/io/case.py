@@ -550,6 +550,13 @@ class Physics(_Model):
                             'between air faces, which slowed the viscous solver up to 13x (C4 at rest); "layered" '
                             '(two layers in series, the stiffer orientation) holds them too without that. "auto": '
                             'layered in cases with a granular material, harmonic otherwise')
+    lode_strain_rate: Literal["filtered", "cell"] = Field(
+        "filtered", description='"filtered" (default) or "cell": the strain rate whose Lode angle sets the Mohr-Coulomb '
+                                'and Matsuoka-Nakai yield factor. "filtered" smooths the cell strain rate by '
+                                '(1/4, 1/2, 1/4) along each axis first, the stencil of the thesis\' collocated '
+                                'gradients (||D|| and the pressure stay the cell\'s); "cell" (before 2026-12-17) takes '
+                                'each cell\'s own MAC strain rate, whose normal components come from its own faces '
+                                'alone, which let slip lines one cell wide grow along the grid diagonal')
 
 
 class Time(_Model):

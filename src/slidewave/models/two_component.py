@@ -22,7 +22,7 @@ import numpy as np
 from ..grid.mac import Grid
 from ..numerics import stencil as st
 from ..numerics.boundary import Sides, periodic_axes, pressure_dirichlet
-from ..numerics.kinematics import velocity_gradient
+from ..numerics.kinematics import filtered_121, velocity_gradient
 from ..numerics.momentum import advect_momentum, face_density
 from ..numerics.pressure import (PressureSolver, divergence, face_conductance, face_gradient, flux_scale,
                                  gradient_update)
@@ -98,6 +98,7 @@ class Physics:
     p_hydrostatic: object = None  # cell field p_hs (Pa) of II.35 for "total_minus_hydrostatic"
     basal_pressure: str = "wall"  # "wall": rheology pressure at the wall in wall-adjacent cells
     edge_viscosity: str = "auto"  # shear-edge mean: "harmonic", "arithmetic", "layered", "auto" (layered if granular)
+    lode_strain_rate: str = "filtered"  # "filtered" or "cell": the D whose Lode angle MC / MN take (filtered_121)
 
 
 @dataclass(frozen=True)
@@ -240,7 +241,11 @@ class Model:
                 L = velocity_gradient(self.grid, self.sides, u)
                 D = 0.5 * (L + jnp.swapaxes(L, -1, -2))
             rho_k = self.phys.rho[k]
-            eta = eta + a[k] * rho_k * model.nu(D, self.effective_pressure(p_basal), rho_k)
+            if self.phys.lode_strain_rate == "filtered" and getattr(model, "surface", "DP") != "DP":
+                D_lode = filtered_121(D, self.grid.ndim)
+                eta = eta + a[k] * rho_k * model.nu(D, self.effective_pressure(p_basal), rho_k, D_lode)
+            else:
+                eta = eta + a[k] * rho_k * model.nu(D, self.effective_pressure(p_basal), rho_k)
         return eta
 
     def _wall_half_cell_head(self):

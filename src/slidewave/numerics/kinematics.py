@@ -35,6 +35,28 @@ def velocity_gradient(grid: Grid, sides: Sides, u: tuple):
     return jnp.stack([jnp.stack(row, axis=-1) for row in L], axis=-2)
 
 
+def filtered_121(f, ndim: int):
+    """f (*shape, ...) smoothed by the weights (1/4, 1/2, 1/4) along each of the first ``ndim``
+    (grid) axes, the edge cells repeated beyond the domain. A linear field is unchanged
+    inside; a one-cell checkerboard along an axis is removed.
+
+    Used for the strain rate whose Lode angle sets a Mohr-Coulomb or Matsuoka-Nakai yield
+    factor: on the MAC grid a cell's normal strain rates come from its own faces only, so a
+    slip line one cell wide along the grid diagonal is representable, and these criteria, weaker
+    in shear (theta = 0) than in compression, let such lines grow (``physics.lode_strain_rate``).
+    The thesis' collocated finite volumes take gradients from neighbour-interpolated faces,
+    which spans this (1/4, 1/2, 1/4) stencil.
+    """
+    for d in range(ndim):
+        pad = [(0, 0)] * f.ndim
+        pad[d] = (1, 1)
+        fp = jnp.pad(f, pad, mode="edge")
+        n = f.shape[d]
+        lo, mid, hi = (jnp.take(fp, jnp.arange(a, a + n), axis=d) for a in (0, 1, 2))
+        f = 0.25 * lo + 0.5 * mid + 0.25 * hi
+    return f
+
+
 def strain_rate_norm(L):
     """||D|| = sqrt(tr(D^2)/2) (thesis I.8), 1/s."""
     D = 0.5 * (L + jnp.swapaxes(L, -1, -2))

@@ -102,11 +102,11 @@ class FrictionalViscosity:
         """Friction coefficient field mu (...) (sin(phi), mu(I), mu(J), ...)."""
         return self.friction(regularised_norm(deviator(D), self.D_reg), p)
 
-    def eta_raw(self, D, p):
+    def eta_raw(self, D, p, D_lode=None):
         """Dynamic viscosity before truncation [Pa s]: mu p g(theta) / (2 ||D'||_reg).
 
         On the yield surface: T = -p I + 2 eta_raw D' satisfies f(T) = 0 (for ||D'|| >> D_reg).
-        0 where p <= 0.
+        0 where p <= 0. ``D_lode``: the strain rate whose Lode angle theta sets g (default D).
         """
         Dd = deviator(D)
         p = jnp.asarray(p, dtype=float)
@@ -117,21 +117,21 @@ class FrictionalViscosity:
         # The same regularised norm enters I or J: at D = 0 a friction law with mu(0) = 0
         # (Barker & Gray) still gives eta -> nu_max instead of 0 / 0.
         mu = self.friction(n_reg, p_pos)
-        g = lode_factor(self.surface, Dd, mu)
+        g = lode_factor(self.surface, Dd if D_lode is None else deviator(D_lode), mu)
         eta = mu * p_pos * g / (2.0 * n_reg)
         return jnp.where(pos, eta, 0.0)
 
-    def nu(self, D, p, rho):
+    def nu(self, D, p, rho, D_lode=None):
         """Kinematic viscosity clip(eta_raw / rho, nu_min, nu_max) (...) [m^2/s].
 
         D (..., 3, 3) [1/s], effective (particle) pressure p (...) [Pa], material density rho
-        [kg/m^3] (two-phase grains: rho_g * phi_bar, II.27).
+        [kg/m^3] (two-phase grains: rho_g * phi_bar, II.27); D_lode: see ``eta_raw``.
         """
-        return jnp.clip(self.eta_raw(D, p) / rho, self.nu_min, self.nu_max)
+        return jnp.clip(self.eta_raw(D, p, D_lode) / rho, self.nu_min, self.nu_max)
 
-    def eta(self, D, p, rho):
+    def eta(self, D, p, rho, D_lode=None):
         """Truncated dynamic viscosity rho * nu [Pa s]."""
-        return jnp.asarray(rho) * self.nu(D, p, rho)
+        return jnp.asarray(rho) * self.nu(D, p, rho, D_lode)
 
 
 ViscosityModel = Union[NewtonianViscosity, FrictionalViscosity]
