@@ -301,3 +301,22 @@ def test_pressure_roughness_is_zero_for_hydrostatic_and_counts_a_checkerboard():
     noisy[:, 12:] = 1e6 * np.random.default_rng(0).random((nx, 4))  # air: ignored
     assert float(pressure_roughness(noisy, alpha, rho, g, dz)) == pytest.approx(8 * A / (rho * g * dz), rel=1e-12)
     assert np.isnan(float(pressure_roughness(p, np.zeros((nx, nz)), rho, g, dz)))
+
+
+def test_slip_line_cells_counts_a_one_cell_diagonal_line_only():
+    """A linear ||D|| field has no slip-line cell; a one-cell line along the diagonal, 5x its
+    surroundings, has each of its cells counted where all face neighbours are in the slide; a
+    band three cells wide (its face neighbours on the band too) has none; only full cells whose
+    face neighbours are full count."""
+    from slidewave.analysis.granular import slip_line_cells
+
+    i, k = np.meshgrid(np.arange(20), np.arange(16), indexing="ij")
+    smooth = 1.0 + 0.1 * i + 0.05 * k
+    alpha = np.ones((20, 16))
+    assert slip_line_cells(smooth, alpha) == (0, 18 * 14)
+    line = np.where(i == k, 5.0 * smooth, smooth)
+    assert slip_line_cells(line, alpha) == (14, 18 * 14)  # the diagonal's interior cells 1 ... 14
+    band = np.where(np.abs(i - k) <= 1, 5.0 * smooth, smooth)
+    assert slip_line_cells(band, alpha)[0] == 0
+    alpha[10:] = 0.5  # only i <= 8 keeps full face neighbours
+    assert slip_line_cells(line, alpha) == (8, 8 * 14)

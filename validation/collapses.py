@@ -5,7 +5,7 @@ and the run time of the subaerial collapse C4 (Figs. II.16-II.21, sec. II.3.1).
     .venv/bin/python validation/collapses.py [--quick] [--only NAME[,NAME]] [--out DIR] [--force]
 
 NAME: criteria_a05 criteria_a2 criteria_ring shape_measures dissipation shear_bands grid_c4 grid_a05 timestep viscosity_passes
-thesis_mode nu_max smooth_base c4_timing c4_pressure runout_scaling reproducibility (shape_measures / dissipation / shear_bands reuse the criteria runs).
+thesis_mode nu_max smooth_base c4_timing c4_pressure runout_scaling lode_strain_rate reproducibility (shape_measures / dissipation / shear_bands reuse the criteria runs).
 Writes validation/collapses.md (every measured number and one PASS / FAIL / INFO line per claim)
 and validation/collapses_*.png. Runs go to DIR/<name> (default validation/runs/collapses); a run
 whose summary.json says "completed" for the same case.toml is reused unless --force.
@@ -37,7 +37,7 @@ import numpy as np
 
 from slidewave import cases as thesis_cases
 from slidewave import examples_dir
-from slidewave.analysis.granular import pressure_roughness
+from slidewave.analysis.granular import pressure_roughness, slip_line_cells
 from slidewave.analysis.profile import (film_free_difference, front_at_thickness, on_ref_columns, pile_profile,
                                         read_profile_csv, runout_and_height, shape_difference)
 from slidewave.io.atomic import atomic_write_text
@@ -1100,6 +1100,41 @@ def pressure_modes():
     return sec
 
 
+CELL_LODE = ['physics.lode_strain_rate="cell"']
+
+
+def lode_strain_rate():
+    """MC and MN with the Lode angle from the filtered strain rate (the default since
+    2026-12-17) against the cell's own (before): slip lines one cell wide, pressure roughness
+    and the shape difference to DP, on each criteria case's grid."""
+    sec = Section("Lode angle from the filtered or the cell strain rate (MC, MN)",
+                  ["run"] + RUN_COLS + ["Lode strain rate", "runout m", "max dz/h0 vs DP", "L1(h) vs DP", "p noise median (max)",
+                                        "slip-line cells at 0.1 s"])
+    sec.notes.append("physics.lode_strain_rate: \"filtered\" smooths the cell strain rate by (1/4, 1/2, 1/4) along each axis "
+                     "before its Lode angle sets the MC / MN yield factor (||D|| and p stay the cell's); \"cell\" takes the "
+                     "cell's own MAC strain rate. Slip-line cells (`slip_line_cells`): slide cells with ||D|| > 0.1 /s above "
+                     "twice the mean of their face neighbours, of all such cells: a line one cell wide.")
+    for key in ("a05", "a2", "ring"):
+        cells, h0 = G(key), CASES[key][1]
+        dp = crit_run(key, cells, "DP")
+        ref = profile(dp)
+        diffs = {}
+        for label, r in [("DP", dp)] + [(f"{c} {lsr}", crit_run(key, cells, c, *(([], "") if lsr == "filtered" else (CELL_LODE, "_cell"))))
+                                        for c in ("MC", "MN") for lsr in ("cell", "filtered")]:
+            d = shape_difference(profile(r), ref, h0, axisymmetric=True)
+            _, _, f = frame(r, 0.1)
+            n, of = slip_line_cells(f["D_norm"], f["alpha.sand"])
+            diffs[label] = d
+            sec.rows.append([r.name] + r.cols() + ["" if label == "DP" else label.split()[1], f3(r.probe["runout"]),
+                                                   "" if label == "DP" else pct(d[0]), "" if label == "DP" else pct(d[1]),
+                                                   "%.2f (%.2f)" % r.p_noise, f"{n} / {of}"])
+        sec.claims.append(Claim(f"{key} {cells[0]}x{cells[1]}: shapes MC / MN vs DP (max dz/h0), cell -> filtered",
+                                f"MC {pct(diffs['MC cell'][0])} -> {pct(diffs['MC filtered'][0])}, "
+                                f"MN {pct(diffs['MN cell'][0])} -> {pct(diffs['MN filtered'][0])}",
+                                "report (the criteria sections carry the claims, with the default)", None))
+    return sec
+
+
 ARITH = ['physics.edge_viscosity="arithmetic"']
 
 
@@ -1148,7 +1183,7 @@ def edge_means():
 
 EXPERIMENTS = {f.__name__: f for f in (edge_means, criteria_a05, criteria_a2, criteria_ring, shape_measures, dissipation, shear_bands, grid_c4, grid_a05,
                                       timestep, viscosity_passes, thesis_mode, pressure_modes, nu_max, smooth_base, friction_models, c4_timing, c4_pressure,
-                                      runout_scaling, reproducibility)}
+                                      runout_scaling, lode_strain_rate, reproducibility)}
 
 
 def shown(path):

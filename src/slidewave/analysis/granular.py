@@ -16,7 +16,8 @@ from ..rheology.kinematics import deviator, lode_angle, norm, norm_squared
 from ..rheology.yield_surfaces import lode_factor_dp, lode_factor_mc, lode_factor_mn
 
 __all__ = ["granular_fields", "dissipation_rate", "dissipation_by_lode",
-           "stress_ratio_extremes", "pressure_roughness", "SHEAR_RATE_MIN", "LODE_BAND_DEG", "LODE_RANGE_DEG"]
+           "stress_ratio_extremes", "pressure_roughness", "slip_line_cells", "SHEAR_RATE_MIN", "LODE_BAND_DEG",
+           "LODE_RANGE_DEG"]
 
 SHEAR_RATE_MIN = 1.0   # 1/s: Fig. I.16 marks shear bands as "shear rate higher than 1 s^-1"
 LODE_BAND_DEG = 5.0    # deg: Fig. I.16 marks "Lode-angle between -5 and 5 deg" (red)
@@ -161,3 +162,24 @@ def pressure_roughness(p, alpha_slide, rho, g, dz):
     count = jnp.sum(inner)
     rms = jnp.sqrt(jnp.sum(jnp.where(inner, lap, 0.0) ** 2) / jnp.maximum(count, 1))
     return jnp.where(count > 0, rms / (rho * abs(g) * dz), jnp.nan)
+
+
+def slip_line_cells(d_norm, alpha_slide, min_rate=0.1, ratio=2.0):
+    """(count, of) cells on slip lines one cell wide: ||D|| (1/s) above ``ratio`` times the mean
+    of its 2 ndim face neighbours and above ``min_rate``, among the cells whose own and face
+    neighbours' slide fraction exceeds FULL (``of``: those of them above ``min_rate``). A smooth
+    field, or a band two cells wide or more, has none; a line one cell wide along the grid
+    diagonal has every cell of it counted (its face neighbours are all off the line).
+    """
+    d, a = jnp.asarray(d_norm), jnp.asarray(alpha_slide)
+    full = a > FULL
+    inner, nb = full, jnp.zeros_like(d)
+    for ax in range(d.ndim):
+        lo, hi = (sl(d.ndim, ax, slice(k, d.shape[ax] - 2 + k)) for k in (0, 2))
+        pad = [(0, 0)] * d.ndim
+        pad[ax] = (1, 1)
+        nb = nb + jnp.pad(d[lo] + d[hi], pad)
+        inner = inner & jnp.pad(full[lo] & full[hi], pad)
+    nb = nb / (2 * d.ndim)
+    moving = inner & (d > min_rate)
+    return int(jnp.sum(moving & (d > ratio * nb))), int(jnp.sum(moving))
