@@ -1113,7 +1113,10 @@ def lode_strain_rate():
     sec.notes.append("physics.lode_strain_rate: \"filtered\" smooths the cell strain rate by (1/4, 1/2, 1/4) along each axis "
                      "before its Lode angle sets the MC / MN yield factor (||D|| and p stay the cell's); \"cell\" takes the "
                      "cell's own MAC strain rate. Slip-line cells (`slip_line_cells`): slide cells with ||D|| > 0.1 /s above "
-                     "twice the mean of their face neighbours, of all such cells: a line one cell wide.")
+                     "twice the mean of their face neighbours, of all such cells: a line one cell wide. Wall times are "
+                     "of separate runs on a shared host (a05_300x120_MC shared its core with a test run); from the same "
+                     "state a step costs the same with either (a2 160x120 MC: 93.7 / 93.2 ms cell / filtered, medians "
+                     "of 6 interleaved batches, benchmarks/RESULTS.md).")
     for key in ("a05", "a2", "ring"):
         cells, h0 = G(key), CASES[key][1]
         dp = crit_run(key, cells, "DP")
