@@ -1065,7 +1065,8 @@ def pressure_modes():
     pressure gradient and the lagged step at CFL 0.5 to the end, and at CFL 0.1 to 0.25 s."""
     fine, finer = G("grid_c4")[-1], G("grid_c4")[-2]
     sec = Section("Pressure oscillations at C4's finest grid (sec. II.8.3)",
-                  ["run"] + RUN_COLS + ["cfl", "end s", "runout m", "max dz/h0 vs default", "p noise median (max)"])
+                  ["run"] + RUN_COLS + ["cfl", "end s", "runout m", "max dz/h0 vs default", "p noise median (max)",
+                                        "slip-line cells, median (max) per frame"])
     vp0, short = vp(0), ["time.end=0.25", "output.every=0.05", "time.cfl=0.1"]
     full = [("default", c4_run(fine)), ("predicted pressure gradient", c4_run(fine, "ppg", PPG)),
             ("lagged", c4_run(fine, "vp0", vp0))]
@@ -1076,11 +1077,16 @@ def pressure_modes():
     ref = profile(full[0][1])
     for _, r in full + small:
         d = shape_difference(profile(r), ref, 0.1)[0] if r.s["sim_time_s"] == full[0][1].s["sim_time_s"] else np.nan
+        lines = [slip_line_cells(f["D_norm"], f["alpha.sand"])[0] for f in (read_vtr(path)[1] for _, path in read_pvd(r.out / "fields.pvd")[1:])]
         sec.rows.append([r.name] + r.cols() + [f"{r.case.time.cfl:g}", f"{r.s['sim_time_s']:g}", f3(r.probe["runout"]),
-                                               "" if np.isnan(d) else pct(d), "%.2f (%.2f)" % r.p_noise])
+                                               "" if np.isnan(d) else pct(d), "%.2f (%.2f)" % r.p_noise,
+                                               f"{np.median(lines):.0f} ({max(lines)})"])
     sec.notes.append("p noise as in the runs table: the rms of the summed second differences of p inside the slide "
                      "over rho g dz, median (max) over the frames after t = 0. A persistent grid-scale mode shows "
-                     "as a diagonal line of cells at negative pressure and nu_min, a slip line the pile then fails along.")
+                     "as a diagonal line of cells at negative pressure and nu_min, a slip line the pile then fails along. "
+                     "Slip-line cells (`slip_line_cells`): slide cells with ||D|| > 0.1 /s above twice their face "
+                     "neighbours' mean, i.e. on lines one cell wide, per output frame after t = 0 (of about 2000 "
+                     "moving cells at 288x112).")
     med = full[0][1].p_noise[0]
     sec.claims.append(Claim(f"default step at CFL 0.5, {fine[0]}x{fine[1]}: p noise median", f"{med:.2f}", "< 1",
                             bool(med < 1)))
