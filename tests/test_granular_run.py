@@ -414,3 +414,27 @@ def test_slope_below_the_friction_angle_creeps_at_nu_max(tmp_path, edge, lo, hi)
     assert abs(v["final"] - v["initial"]) / v["initial"] < 1e-10
     assert s["edge_viscosity"] == ("layered" if edge == "auto" else edge)  # the mean the run used
     assert ratio > lo and (hi is None or ratio < hi)
+
+
+def test_filtered_lode_strain_rate_removes_one_cell_slip_lines(tmp_path):
+    """C2 a = 2 with Mohr-Coulomb at 96x72 to t = 0.1 s: with the cell's own strain rate for the
+    Lode angle (physics.lode_strain_rate = "cell") slip lines one cell wide grow along the grid
+    diagonal (25 cells at 0.1 s measured, asserted >= 10), with the filtered one (the default)
+    none; the fronts agree (0.1 s runout within 2 %). validation/collapses.md, section "Lode angle
+    from the filtered or the cell strain rate", has the full-resolution runs."""
+    from slidewave.analysis.granular import slip_line_cells
+    from slidewave.io.vtk import read_pvd, read_vtr
+
+    lines, runout = {}, {}
+    for lsr in ("cell", "filtered"):
+        ov = ["domain.cells=[96,72]", "time.end=0.1", "output.every=0.1", f'physics.lode_strain_rate="{lsr}"',
+              'materials.sand.viscosity={model="mohr_coulomb", phi=36.5, nu_min=1e-5, nu_max=1.0}']
+        out = tmp_path / lsr
+        s = run_case(load_case(examples_dir() / "lube_cylinder_a2.toml", ov), out, progress=False)
+        assert s["status"] == "completed"
+        _, f = read_vtr(read_pvd(out / "fields.pvd")[-1][1])
+        lines[lsr], runout[lsr] = slip_line_cells(f["D_norm"], f["alpha.sand"]), s["probes"]["runout"]
+    print("a2 96x72 MC at 0.1 s, slip-line cells (of moving):", lines, "runout:", runout)
+    assert lines["cell"][0] >= 10
+    assert lines["filtered"][0] == 0 and lines["filtered"][1] > 500
+    assert abs(runout["filtered"] - runout["cell"]) / runout["cell"] < 0.02
