@@ -108,16 +108,30 @@ class Run:
         return {k: (np.nan if v is None else v) for k, v in self.s["probes"].items()}
 
     @cached_property
+    def _frame_measures(self) -> tuple:
+        """(pressure_roughness, slip_line_cells count) per output frame after t = 0, one read of each."""
+        rho = self.case.materials["sand"].density
+        g = float(np.linalg.norm(self.case.physics.gravity))
+        rough, lines = [], []
+        for _, path in read_pvd(self.out / "fields.pvd")[1:]:
+            _, f = read_vtr(path)
+            rough.append(float(pressure_roughness(f["p"], f["alpha.sand"], rho, g, self.case.grid().dx[-1])))
+            if "D_norm" in f:
+                lines.append(slip_line_cells(f["D_norm"], f["alpha.sand"])[0])
+        return rough, lines
+
+    @cached_property
     def p_noise(self) -> tuple:
         """(median, max) of pressure_roughness over the run's frames after t = 0, in cell
         hydrostatic steps: the thesis' "oscillations in pressure" (sec. II.8.3). The median shows
         a mode that persists; single frames of a fast collapse's start reach about 3."""
-        rho = self.case.materials["sand"].density
-        g = float(np.linalg.norm(self.case.physics.gravity))
-        vals = []
-        for _, path in read_pvd(self.out / "fields.pvd")[1:]:
-            _, f = read_vtr(path)
-            vals.append(float(pressure_roughness(f["p"], f["alpha.sand"], rho, g, self.case.grid().dx[-1])))
+        vals = self._frame_measures[0]
+        return (float(np.median(vals)), max(vals)) if vals else (np.nan, np.nan)
+
+    @cached_property
+    def slip_lines(self) -> tuple:
+        """(median, max) over the same frames of the cells on slip lines one cell wide."""
+        vals = self._frame_measures[1]
         return (float(np.median(vals)), max(vals)) if vals else (np.nan, np.nan)
 
     def cols(self):
@@ -603,11 +617,11 @@ def shear_bands():
     return sec
 
 
-def toe_film(r: Run, p):
-    """Median thickness h [m] of the columns between the FRONT_H front and the runout probe:
-    the deposit's toe, a film where it is flat."""
+def toe_film(r: Run, p, front):
+    """Median thickness h [m] of the columns between the FRONT_H front (``front``, m) and the
+    runout probe: the deposit's toe, a film where it is flat."""
     x, h = np.asarray(p["x"]), np.asarray(p["h"])
-    on = (x > front_at_thickness(p, FRONT_H)) & (x <= r.probe["runout"])
+    on = (x > front) & (x <= r.probe["runout"])
     return float(np.median(h[on])) if on.any() else float("nan")
 
 
@@ -618,7 +632,7 @@ def grid(name, runs, label, h0):
     prof = [profile(r) for r in runs]
     fronts = [front_at_thickness(p, FRONT_H) for p in prof]
     for r, p, fr in zip(runs, prof, fronts):
-        t = toe_film(r, p)
+        t = toe_film(r, p, fr)
         toe = "" if np.isnan(t) else f"{1000 * t:.2f} ({t / r.case.grid().dx[1]:.1f})"  # no column between: no toe
         sec.rows.append([r.name] + r.cols() + [f3(r.probe["runout"]), f3(fr), toe,
                                                f3(r.probe["height"]), pct(shape_difference(p, prof[-1], h0)[0])])
@@ -1077,10 +1091,9 @@ def pressure_modes():
     ref = profile(full[0][1])
     for _, r in full + small:
         d = shape_difference(profile(r), ref, 0.1)[0] if r.s["sim_time_s"] == full[0][1].s["sim_time_s"] else np.nan
-        lines = [slip_line_cells(f["D_norm"], f["alpha.sand"])[0] for f in (read_vtr(path)[1] for _, path in read_pvd(r.out / "fields.pvd")[1:])]
         sec.rows.append([r.name] + r.cols() + [f"{r.case.time.cfl:g}", f"{r.s['sim_time_s']:g}", f3(r.probe["runout"]),
                                                "" if np.isnan(d) else pct(d), "%.2f (%.2f)" % r.p_noise,
-                                               f"{np.median(lines):.0f} ({max(lines)})"])
+                                               "%.0f (%d)" % r.slip_lines])
     sec.notes.append("p noise as in the runs table: the rms of the summed second differences of p inside the slide "
                      "over rho g dz, median (max) over the frames after t = 0. A persistent grid-scale mode shows "
                      "as a diagonal line of cells at negative pressure and nu_min, a slip line the pile then fails along. "

@@ -241,11 +241,10 @@ class Model:
                 L = velocity_gradient(self.grid, self.sides, u)
                 D = 0.5 * (L + jnp.swapaxes(L, -1, -2))
             rho_k = self.phys.rho[k]
-            if self.phys.lode_strain_rate == "filtered" and getattr(model, "surface", "DP") != "DP":
-                D_lode = filtered_121(D, self.grid.ndim)
-                eta = eta + a[k] * rho_k * model.nu(D, self.effective_pressure(p_basal), rho_k, D_lode)
-            else:
-                eta = eta + a[k] * rho_k * model.nu(D, self.effective_pressure(p_basal), rho_k)
+            # MC / MN take the Lode angle of the filtered strain rate (physics.lode_strain_rate)
+            D_lode = (filtered_121(D, self.grid.ndim)
+                      if self.phys.lode_strain_rate == "filtered" and model.surface != "DP" else None)
+            eta = eta + a[k] * rho_k * model.nu(D, self.effective_pressure(p_basal), rho_k, D_lode)
         return eta
 
     def _wall_half_cell_head(self):
