@@ -36,11 +36,16 @@ def test_check_names_the_friction_walls_and_their_law():
     assert "y_lo: mu_wall 0.3 (face_viscosity)" in r.stdout
 
 
-def check_shows(example, overrides, shown):
+def check_output(example, overrides):
+    """stdout of `slidewave check` on an example with --set overrides (exit code 0 asserted)."""
     args = ["check", str(examples_dir() / example)] + [x for o in overrides for x in ("--set", o)]
     r = runner.invoke(app, args, env={"COLUMNS": "200"})
     assert r.exit_code == 0, r.stderr
-    assert shown in r.stdout
+    return r.stdout
+
+
+def check_shows(example, overrides, shown):
+    assert shown in check_output(example, overrides)
 
 
 @pytest.mark.parametrize("example, overrides, shown", [
@@ -51,6 +56,19 @@ def check_shows(example, overrides, shown):
 ])
 def test_check_names_the_edge_viscosity_in_use(example, overrides, shown):
     check_shows(example, overrides, shown)
+
+
+MC = 'materials.sand.viscosity={model="mohr_coulomb", phi=36.5, nu_min=1e-5, nu_max=1.0}'
+
+
+@pytest.mark.parametrize("example, overrides, shown, absent", [
+    ("lube_cylinder_a05.toml", [MC], "filtered (the Lode angle of the MC / MN yield factor)", False),
+    ("lube_cylinder_a05.toml", [MC, 'physics.lode_strain_rate="cell"'], "cell (the Lode angle", False),
+    ("lube_cylinder_a05.toml", [], "lode_strain_rate", True),  # Drucker-Prager: no Lode factor
+    ("balmforth_kerswell.toml", [], "lode_strain_rate", True),  # mu(I) on the DP surface
+])
+def test_check_names_the_lode_strain_rate_where_it_matters(example, overrides, shown, absent):
+    assert (shown not in check_output(example, overrides)) if absent else (shown in check_output(example, overrides))
 
 
 @pytest.mark.parametrize("example, overrides, shown", [

@@ -231,6 +231,8 @@ def describe_case(case) -> dict[str, Any]:
                                    f"{case.solver.predictor_tol:g})" if n else f"{n} (lagged granular viscosity)")
     else:
         out["viscosity_passes"] = f"{n} (no granular material: not used)" if n else "0"
+    if any(m is not None and m.surface != "DP" for m in _materials(case, list(case.component_names))[2]):
+        out["lode_strain_rate"] = f"{case.physics.lode_strain_rate} (the Lode angle of the MC / MN yield factor)"
     friction = [f"{name}: mu_wall {b.mu_wall:g} ({b.wall_law or 'coulomb'})" for _, _, name, b in _friction_walls(case)]
     if friction:
         out["friction_walls"] = ", ".join(friction)
