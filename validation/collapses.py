@@ -1093,7 +1093,7 @@ def pressure_modes():
         d = shape_difference(profile(r), ref, 0.1)[0] if r.s["sim_time_s"] == full[0][1].s["sim_time_s"] else np.nan
         sec.rows.append([r.name] + r.cols() + [f"{r.case.time.cfl:g}", f"{r.s['sim_time_s']:g}", f3(r.probe["runout"]),
                                                "" if np.isnan(d) else pct(d), "%.2f (%.2f)" % r.p_noise,
-                                               "%.0f (%d)" % r.slip_lines])
+                                               "%.0f (%.0f)" % r.slip_lines])
     sec.notes.append("p noise as in the runs table: the rms of the summed second differences of p inside the slide "
                      "over rho g dz, median (max) over the frames after t = 0. A persistent grid-scale mode shows "
                      "as a diagonal line of cells at negative pressure and nu_min, a slip line the pile then fails along. "
@@ -1268,10 +1268,15 @@ def write_report(args, names, sections, t0):
               "(`slidewave.analysis.granular.pressure_roughness`: rms of the summed second differences of p over "
               "rho g dz), median (max) over the frames after t = 0. Collapses with a smooth pressure keep a median "
               "of 0.1-0.6 (single frames of the fast first 0.1 s reach about 3); a median of 1 and more is a "
-              "pressure mode at the grid scale that persists: the thesis' pressure oscillations (sec. II.8.3).", "", "| run | " + " | ".join(RUN_COLS) + " | compile s | step s | mean dt s | p noise | status | reused |", "|---" * 11 + "|"]
+              "pressure mode at the grid scale that persists: the thesis' pressure oscillations (sec. II.8.3). "
+              "Slip lines: cells on slip lines one cell wide (`slidewave.analysis.granular.slip_line_cells`), median "
+              "(max) over the same frames.", "",
+              "| run | " + " | ".join(RUN_COLS) + " | compile s | step s | mean dt s | p noise | slip lines | status | reused |",
+              "|---" * 12 + "|"]
     for r in RUNS.values():
         lines.append(f"| {r.name} | " + " | ".join(r.cols()) + f" | {r.s['compile_time_s']:.1f} | {r.s['step_time_s']:.0f} | "
-                     f"{r.s['dt']['mean']:.3g} | {r.p_noise[0]:.2f} ({r.p_noise[1]:.2f}) | {r.s['status']} | {'yes' if r.cached else 'no'} |")
+                     f"{r.s['dt']['mean']:.3g} | {r.p_noise[0]:.2f} ({r.p_noise[1]:.2f}) | " + "%.0f (%.0f)" % r.slip_lines
+                     + f" | {r.s['status']} | {'yes' if r.cached else 'no'} |")
     atomic_write_text(args.md, "\n".join(lines) + "\n")  # a reader never sees half a report
     print(f"wrote {args.md}: {count['PASS']} PASS, {count['FAIL']} FAIL, {count['INFO']} INFO"
           + (f" ({len(pending)} experiments pending)" if pending else ""), flush=True)
