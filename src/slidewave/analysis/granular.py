@@ -146,8 +146,9 @@ def pressure_roughness(p, alpha_slide, rho, g, dz):
     (sec. II.8.3): C4 and C2 collapses with a smooth pressure give 0.1-0.5 in most frames (up to
     about 3 in single frames of the fast first 0.1 s); a grid-scale pressure mode that persists
     gives 3 and more (C4 at 288x112 with arithmetic shear edges and the predicted pressure
-    gradient, validation/collapses_predicted.md as of d25195a). NaN where no cell
-    qualifies.
+    gradient: `git show d25195a:validation/collapses_predicted.md`, a report since merged into
+    validation/collapses.md, whose "Pressure oscillations" section has the current runs). NaN
+    where no cell qualifies.
     """
     p = jnp.asarray(p)
     full = jnp.asarray(alpha_slide) > FULL
