@@ -222,7 +222,8 @@ def describe_case(case) -> dict[str, Any]:
         "multigrid_levels": nlev,
         "coarsest_grid": list(coarse),
     }
-    granular = any(m is not None for m in _materials(case, list(case.component_names))[2])
+    models = _materials(case, list(case.component_names))[2]
+    granular = any(m is not None for m in models)
     out["edge_viscosity"] = f"{edge_mean(case.physics.edge_viscosity, granular)} ({case.physics.edge_viscosity})"
     n = case.time.viscosity_passes
     if granular:
@@ -231,7 +232,7 @@ def describe_case(case) -> dict[str, Any]:
                                    f"{case.solver.predictor_tol:g})" if n else f"{n} (lagged granular viscosity)")
     else:
         out["viscosity_passes"] = f"{n} (no granular material: not used)" if n else "0"
-    if any(m is not None and m.surface != "DP" for m in _materials(case, list(case.component_names))[2]):
+    if any(m is not None and m.surface != "DP" for m in models):
         out["lode_strain_rate"] = f"{case.physics.lode_strain_rate} (the Lode angle of the MC / MN yield factor)"
     friction = [f"{name}: mu_wall {b.mu_wall:g} ({b.wall_law or 'coulomb'})" for _, _, name, b in _friction_walls(case)]
     if friction:

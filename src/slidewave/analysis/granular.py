@@ -151,15 +151,11 @@ def pressure_roughness(p, alpha_slide, rho, g, dz):
     where no cell qualifies.
     """
     p = jnp.asarray(p)
-    full = jnp.asarray(alpha_slide) > FULL
-    inner = full
+    inner = _full_with_neighbours(jnp.asarray(alpha_slide) > FULL)
     lap = jnp.zeros_like(p)
     for d in range(p.ndim):
         lo, mid, hi = (sl(p.ndim, d, slice(a, p.shape[d] - 2 + a)) for a in (0, 1, 2))
-        pad = [(0, 0)] * p.ndim
-        pad[d] = (1, 1)
-        lap = lap + jnp.pad(p[hi] - 2.0 * p[mid] + p[lo], pad)
-        inner = inner & jnp.pad(full[lo] & full[hi], pad)  # boundary cells have no second difference
+        lap = lap + _pad_inner(p[hi] - 2.0 * p[mid] + p[lo], d)
     count = jnp.sum(inner)
     rms = jnp.sqrt(jnp.sum(jnp.where(inner, lap, 0.0) ** 2) / jnp.maximum(count, 1))
     return jnp.where(count > 0, rms / (rho * abs(g) * dz), jnp.nan)
@@ -172,15 +168,29 @@ def slip_line_cells(d_norm, alpha_slide, min_rate=0.1, ratio=2.0):
     field, or a band two cells wide or more, has none; a line one cell wide along the grid
     diagonal has every cell of it counted (its face neighbours are all off the line).
     """
-    d, a = jnp.asarray(d_norm), jnp.asarray(alpha_slide)
-    full = a > FULL
-    inner, nb = full, jnp.zeros_like(d)
-    for ax in range(d.ndim):
-        lo, hi = (sl(d.ndim, ax, slice(k, d.shape[ax] - 2 + k)) for k in (0, 2))
-        pad = [(0, 0)] * d.ndim
-        pad[ax] = (1, 1)
-        nb = nb + jnp.pad(d[lo] + d[hi], pad)
-        inner = inner & jnp.pad(full[lo] & full[hi], pad)
-    nb = nb / (2 * d.ndim)
+    d = jnp.asarray(d_norm)
+    inner = _full_with_neighbours(jnp.asarray(alpha_slide) > FULL)
+    nb = sum(_pad_inner(d[lo] + d[hi], ax) for ax, lo, hi in _face_pairs(d)) / (2 * d.ndim)
     moving = inner & (d > min_rate)
     return int(jnp.sum(moving & (d > ratio * nb))), int(jnp.sum(moving))
+
+
+def _face_pairs(f):
+    """(axis, lower, upper): per axis the index slices of each inner cell's two face neighbours."""
+    return [(ax, *(sl(f.ndim, ax, slice(k, f.shape[ax] - 2 + k)) for k in (0, 2))) for ax in range(f.ndim)]
+
+
+def _pad_inner(x, ax):
+    """An array over the inner cells along ``ax`` padded back to the grid with zeros."""
+    pad = [(0, 0)] * x.ndim
+    pad[ax] = (1, 1)
+    return jnp.pad(x, pad)
+
+
+def _full_with_neighbours(full):
+    """Cells flagged ``full`` whose 2 ndim face neighbours are too (boundary cells: never, they
+    have no second difference)."""
+    inner = full
+    for ax, lo, hi in _face_pairs(full):
+        inner = inner & _pad_inner(full[lo] & full[hi], ax)
+    return inner
