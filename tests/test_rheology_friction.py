@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from slidewave.rheology.friction import (barker_gray_C, barker_gray_I1N, inertial_number,
+from slidewave.rheology.friction import (barker_gray_C, barker_gray_I1N, barker_gray_min_mu_inf, inertial_number,
                                          mu_I, mu_I_extended, mu_I_regularised, mu_J,
                                          stokes_number, viscous_number)
 from slidewave.rheology.registry import RheologyError, make_viscosity
@@ -89,9 +89,22 @@ def test_table_II1_mu_I_has_no_well_posed_range():
     I = np.logspace(-10, 4, 2000)
     assert np.all(barker_gray_C(I, **T1) > 0)
     assert barker_gray_I1N(**T1) is None
-    with pytest.raises(RheologyError, match="nowhere well-posed"):
+    with pytest.raises(RheologyError, match=r"nowhere well-posed.*mu_inf > 0\.218"):
         make_viscosity({"model": "mu_I_regularised", **T1, "d": 1e-3, "rho_s": 2600,
                         "nu_min": 1e-4, "nu_max": 1.0})
+
+
+def test_smallest_mu_inf_opens_a_well_posed_range():
+    """The high-I term mu_inf I^2 / (I0 + I) opens a well-posed window for Table II.1 from
+    mu_inf = 0.2175 on: just below it C > 0 everywhere, just above there is an I_1^N."""
+    m = barker_gray_min_mu_inf(**T1)
+    assert 0.2 < m < 0.23
+    assert barker_gray_I1N(**T1, mu_inf=m - 1e-4) is None
+    assert barker_gray_I1N(**T1, mu_inf=m + 1e-4) is not None
+    assert barker_gray_min_mu_inf(**BG) == 0.0  # Barker & Gray's own curve needs no mu_inf
+    fr = make_viscosity({"model": "mu_I_regularised", **T1, "mu_inf": 0.3, "d": 1e-3, "rho_s": 1430,
+                         "nu_min": 1e-4, "nu_max": 1.0}).friction
+    assert np.all(barker_gray_C(np.logspace(np.log10(fr.I1N) + 1e-6, 0, 50), **T1, mu_inf=0.3) < 0)
 
 
 def test_mu_inf_extension():

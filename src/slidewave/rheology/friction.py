@@ -20,7 +20,7 @@ import numpy as np
 
 __all__ = [
     "inertial_number", "viscous_number", "stokes_number", "mu_I", "mu_J",
-    "mu_I_extended", "barker_gray_C", "barker_gray_I1N", "mu_I_regularised",
+    "mu_I_extended", "barker_gray_C", "barker_gray_I1N", "barker_gray_min_mu_inf", "mu_I_regularised",
     "ConstantFriction", "MuIFriction", "MuJFriction", "RegularisedMuIFriction",
 ]
 
@@ -110,6 +110,25 @@ def barker_gray_I1N(mu1, mu2, I0, mu_inf=0.0):
         else:
             lo = mid
     return 0.5 * (lo + hi)
+
+
+def barker_gray_min_mu_inf(mu1, mu2, I0, hi=10.0, tol=1e-6):
+    """Smallest high-I coefficient mu_inf for which the extended mu(I) has a well-posed range
+    (``barker_gray_I1N`` is not None), by bisection on [0, hi]; 0.0 if mu_inf = 0 already has
+    one, None if even mu_inf = hi has none. Table II.1's mu(I) needs mu_inf >= 0.2175.
+    Host-side."""
+    if barker_gray_I1N(mu1, mu2, I0, 0.0) is not None:
+        return 0.0
+    if barker_gray_I1N(mu1, mu2, I0, hi) is None:
+        return None
+    lo = 0.0
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if barker_gray_I1N(mu1, mu2, I0, mid) is None:
+            lo = mid
+        else:
+            hi = mid
+    return hi
 
 
 def mu_I_regularised(I, mu1, mu2, I0, alpha, I1N, A_minus, mu_inf=0.0):

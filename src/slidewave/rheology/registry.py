@@ -35,7 +35,7 @@ from typing import Any, Callable, Mapping
 
 from .drag import ConstantPermeability, KozenyCarman
 from .friction import (ConstantFriction, MuIFriction, MuJFriction, RegularisedMuIFriction,
-                       barker_gray_I1N, mu_I_extended)
+                       barker_gray_I1N, barker_gray_min_mu_inf, mu_I_extended)
 from .particle_pressure import CriticalStateLine, PhiIPressure, PhiJPressure
 from .viscosity import D_REG_DEFAULT, FrictionalViscosity, NewtonianViscosity
 
@@ -193,9 +193,11 @@ def _mu_i_regularised(section, model, spec):
     _mu2_order(section, vals, below_one=False)
     I1N = barker_gray_I1N(vals["mu1"], vals["mu2"], vals["I0"], vals["mu_inf"])
     if I1N is None:
+        need = barker_gray_min_mu_inf(vals["mu1"], vals["mu2"], vals["I0"])
+        hint = "" if need is None else f", or add the high-I term mu_inf > {math.ceil(need * 1e3) / 1e3:g}"
         raise RheologyError(f"{section}.mu2", vals["mu2"],
-                            "mu(I) with these mu1, mu2, I0 is nowhere well-posed; "
-                            "increase mu2 - mu1")
+                            f"mu(I) with these mu1, mu2, I0 (and mu_inf {vals['mu_inf']:g}) is nowhere "
+                            f"well-posed; increase mu2 - mu1{hint}")
     mu_at = float(mu_I_extended(I1N, vals["mu1"], vals["mu2"], vals["I0"], vals["mu_inf"]))
     I1N = float(I1N)
     A_minus = I1N * math.exp(vals["alpha"] / mu_at ** 2)
