@@ -438,3 +438,30 @@ def test_filtered_lode_strain_rate_removes_one_cell_slip_lines(tmp_path):
     assert lines["cell"][0] >= 10
     assert lines["filtered"][0] == 0 and lines["filtered"][1] > 500
     assert abs(runout["filtered"] - runout["cell"]) / runout["cell"] < 0.02
+
+
+def test_regularised_mu_i_has_no_slip_lines(tmp_path):
+    """C4 at 96x40 to t = 0.3 s with the Table II.1 mu(I), ill-posed at every I, and with Barker
+    & Gray's regularised mu(I) (mu_inf = 0.3 opens its well-posed window): mu(I) has grown slip
+    lines one cell wide by 0.3 s (5 cells measured, asserted >= 3), the regularised law none at
+    0.1, 0.2 and 0.3 s, as sec. I.5 expected; the fronts stay close (the regularised sand is
+    weaker at small I; 0.3 s runout 0.3539 / 0.3580 m measured, asserted within 5 %). validation/collapses.md, section
+    "Regularised mu(I)", has the grid-study runs (288x112: 49 -> 1 cells)."""
+    from slidewave.analysis.granular import slip_line_cells
+    from slidewave.io.vtk import read_pvd, read_vtr
+
+    reg = ('materials.sand.viscosity={model="mu_I_regularised", mu1=0.595, mu2=0.895, I0=0.25, d=1e-3, '
+           'rho_s=1430.0, mu_inf=0.3, nu_min=1e-4, nu_max=1.0}')
+    lines, runout = {}, {}
+    for label, extra in (("mu_I", []), ("regularised", [reg])):
+        ov = ["domain.cells=[96,40]", "time.end=0.3", "output.every=0.1"] + extra
+        out = tmp_path / label
+        s = run_case(load_case(examples_dir() / "balmforth_kerswell.toml", ov), out, progress=False)
+        assert s["status"] == "completed"
+        lines[label] = [slip_line_cells(f["D_norm"], f["alpha.sand"])[0]
+                        for f in (read_vtr(p)[1] for _, p in read_pvd(out / "fields.pvd")[1:])]
+        runout[label] = s["probes"]["runout"]
+    print("C4 96x40 slip-line cells at 0.1, 0.2, 0.3 s:", lines, "runout:", runout)
+    assert max(lines["mu_I"]) >= 3
+    assert max(lines["regularised"]) == 0
+    assert abs(runout["regularised"] - runout["mu_I"]) / runout["mu_I"] < 0.05

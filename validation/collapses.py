@@ -44,7 +44,8 @@ from slidewave.io.atomic import atomic_write_text
 from slidewave.io.case import Physics, Time, load_case
 from slidewave.io.vtk import read_pvd, read_vtr
 from slidewave.models.two_component import edge_mean
-from slidewave.rheology.friction import barker_gray_C
+from slidewave.rheology.friction import barker_gray_C, mu_I
+from slidewave.rheology.registry import make_viscosity
 from slidewave.runner import run_case
 
 HERE = Path(__file__).parent
@@ -71,6 +72,7 @@ GRIDS = {  # name: (full, quick); cells must be multiples of 4 (so 80x32, not 90
 # the coarser grid of each grid study's finest pair): the toe's film, about two cells thick at
 # any grid, is left out
 FRONT_H = 0.005
+FRONT_HS = (0.002, 0.003, 0.004, 0.005, 0.0075, 0.01)  # thicknesses [m] for the front-by-thickness table
 # Balmforth & Kerswell (2005) fits over their materials (abstract): (l_inf - L)/L ~ a^n and
 # H/h_inf ~ a^m, wide channels n = 0.9 +- 0.1, m = 0.6; narrow slots n = 0.65 +- 0.05, m = 0.5
 BK_RUNOUT = {"wide channels": (0.9, 0.1), "narrow slots": (0.65, 0.05)}
@@ -649,6 +651,17 @@ def grid(name, runs, label, h0):
     sec.claims.append(Claim(f"front where the deposit is >= {mm} thick, change between the two finest grids",
                             f"{pct(fch)} ({' / '.join(f3(f) for f in fronts)} m)",
                             f"< 1 % (the runout without the toe's film thinner than {mm})", abs(fch) < 0.01))
+    sec.claims.append(Claim("front where the deposit is >= h thick, change between the two finest grids, by h", ", ".join(
+        f"{1000 * h:g} mm {pct(rel(front_at_thickness(prof[-2], h), front_at_thickness(prof[-1], h)))}" for h in FRONT_HS),
+        "report (how thick must the deposit be for its front to converge?)", None))
+    toes = [toe_film(r, p, fr) for r, p, fr in zip(runs[-2:], prof[-2:], fronts[-2:])]
+    dz = [r.case.grid().dx[1] for r in runs[-2:]]
+    if not np.isnan(toes).any():
+        h0 = toes[1] - (toes[0] - toes[1]) / (dz[0] - dz[1]) * dz[1]
+        sec.claims.append(Claim("toe film thickness, the two finest grids, extrapolated linearly in dz to dz = 0",
+                                f"{1000 * toes[0]:.2f} / {1000 * toes[1]:.2f} mm at dz {1000 * dz[0]:.2f} / {1000 * dz[1]:.2f} mm "
+                                f"-> {1000 * h0:.2f} mm (the runout probe's height: 2 mm)",
+                                "report (a film as thick as the probe's height makes the probe's front ill-defined)", None))
     plot_profiles(name, [(r.name, p, {}) for r, p in zip(runs, prof)], f"{label}: final profiles")
     return sec
 
@@ -1157,6 +1170,104 @@ def lode_strain_rate():
     return sec
 
 
+# the smallest round mu_inf for which C4's mu(I) (Table II.1) has a well-posed window at all
+# (the threshold is mu_inf = 0.217); it adds 0.03 to mu at I = 0.3, C4's largest inertial numbers
+BG_MU_INF = 0.3
+
+
+def regularised_override():
+    """C4's sand as Barker & Gray's (2017) partially regularised mu(I): the example's mu1, mu2,
+    I0, d, rho_s and truncation, plus mu_inf = BG_MU_INF and their alpha = 1.9 (the default)."""
+    m = dict(load_case(examples_dir() / f"{CASES['c4'][0]}.toml").materials["sand"].viscosity)
+    m.update(model="mu_I_regularised", mu_inf=BG_MU_INF)
+    return [f"materials.sand.viscosity={_inline(m)}"]
+
+
+def regularised_mu_i():
+    """Sec. I.5 expected mesh-dependent instabilities under refinement and named the remedy:
+    Barker & Gray's (2017) regularised friction. C4 on the grid-study grids (and the finer one)
+    and at CFL 0.1 with mu(I) and with the regularised mu(I): slip lines one cell wide, pressure
+    roughness, runout and the 5 mm front."""
+    bg = regularised_override()
+    case = load_case(examples_dir() / f"{CASES['c4'][0]}.toml", bg)
+    fr = make_viscosity(dict(case.materials["sand"].viscosity), "materials.sand.viscosity").friction
+    sec = Section("Regularised mu(I) (Barker & Gray 2017), C4: slip lines and grid convergence (sec. I.5)",
+                  ["run"] + RUN_COLS + ["friction", "cfl", "end s", "runout m", f"front h >= {1000 * FRONT_H:g} mm, m",
+                                        "height m", "max dz/h0 vs mu(I)", "p noise median (max)",
+                                        "slip-line cells, median (max) per frame"])
+    Is = (1e-4, 1e-3, 1e-2, 0.1, 0.3)
+    m = dict(case.materials["sand"].viscosity)
+    sec.notes.append(
+        f"C4's mu(I) (mu1 {m['mu1']}, mu2 {m['mu2']}, I0 {m['I0']}) is ill-posed at every I (pressure_modes), so Barker & "
+        f"Gray's regularisation has no well-posed window to keep unless their high-I term mu_inf I^2 / (I0 + I) is added: "
+        f"from mu_inf = 0.217 on; here mu_inf = {BG_MU_INF}, which gives I_1^N = {fr.I1N:.4f} (well-posed up to I = 1.24). "
+        f"Below I_1^N the friction is their low-I branch sqrt(alpha / ln(A_- / I)), alpha = {fr.alpha}, well-posed and lower "
+        "than mu(I): mu at I = " + ", ".join(f"{I:g}" for I in Is) + ": regularised "
+        + " / ".join(f"{float(fr(*_I_args(I, fr))):.3f}" for I in Is) + ", mu(I) "
+        + " / ".join(f"{float(mu_I(I, m['mu1'], m['mu2'], m['I0'])):.3f}" for I in Is)
+        + ". So the regularised sand is a weaker material at the small I of a slow pile (where nu_max = 1 m2/s "
+        "often caps the viscosity anyway); its parameters are not refitted here. Slip-line cells and p noise as in "
+        "pressure_modes.")
+    grids = G("grid_c4") + G("grid_c4_finer")
+    pairs = [(c4_run(c), c4_run(c, "bg", bg)) for c in grids]
+    fine = G("grid_c4")[-1]
+    short = ["time.end=0.25", "output.every=0.05", "time.cfl=0.1"]
+    pairs.append((c4_run(fine, "cfl0.1_end0.25", short), c4_run(fine, "bg_cfl0.1_end0.25", bg + short)))
+    fronts = {}
+    for a, b in pairs:
+        pa = profile(a)
+        for label, r in (("mu(I)", a), ("regularised", b)):
+            p = profile(r)
+            fronts[r.name] = front_at_thickness(p, FRONT_H)
+            d = "" if r is a else pct(shape_difference(p, pa, 0.1)[0])
+            sec.rows.append([r.name] + r.cols() + [label, f"{r.case.time.cfl:g}", f"{r.s['sim_time_s']:g}", f3(r.probe["runout"]),
+                                                   f3(fronts[r.name]), f3(r.probe["height"]), d, "%.2f (%.2f)" % r.p_noise,
+                                                   "%.0f (%.0f)" % r.slip_lines])
+    full = pairs[:-1]
+    sec.claims.append(Claim("slip-line cells per frame, median (max), mu(I) -> regularised, CFL 0.5",
+                            "; ".join(f"{a.s['cells'][0]}x{a.s['cells'][1]} " + "%.0f (%.0f)" % a.slip_lines + " -> "
+                                      + "%.0f (%.0f)" % b.slip_lines for a, b in full), "report", None))
+    worst = max(b.slip_lines[0] for _, b in pairs)
+    sec.claims.append(Claim("regularised mu(I): slip-line cells per frame, largest median over all grids and both CFL",
+                            f"{worst:g} (largest in any frame: {max(b.slip_lines[1] for _, b in pairs):g}; mu(I): "
+                            f"{max(a.slip_lines[0] for a, _ in pairs):g} ({max(a.slip_lines[1] for a, _ in pairs):g}))",
+                            "0 (sec. I.5: the regularised relation is the remedy for mesh-dependent instabilities)",
+                            worst == 0))
+    its = "; ".join(f"{a.s['cells'][0]}x{a.s['cells'][1]}{'' if a.case.time.cfl == 0.5 else ' CFL 0.1'} "
+                    f"{a.s['solver_iterations']['viscous']['mean']:.1f} -> {b.s['solver_iterations']['viscous']['mean']:.1f} "
+                    f"({a.s['step_time_s']:.0f} -> {b.s['step_time_s']:.0f} s in steps)" for a, b in pairs)
+    sec.claims.append(Claim("final viscous CG iterations per step, mu(I) -> regularised", its,
+                            "report (separate runs on a shared host, not a timing of record)", None))
+    a, b = pairs[-1]
+    sec.claims.append(Claim(f"CFL 0.1 to t = 0.25 s, {fine[0]}x{fine[1]}: p noise median (max), mu(I) -> regularised",
+                            "%.2f (%.2f)" % a.p_noise + " -> " + "%.2f (%.2f)" % b.p_noise,
+                            "< 1 with the regularised mu(I) (no persistent grid-scale pressure mode)", bool(b.p_noise[0] < 1)))
+    for label, k in (("mu(I)", 0), ("regularised", 1)):
+        x, y = full[-2][k], full[-1][k]
+        (za, _), (zb, _) = on_ref_columns(profile(x), profile(y))
+        keep = (za >= FRONT_H) & (zb >= FRONT_H)
+        d = np.abs(za - zb)[keep]
+        sec.claims.append(Claim(f"{label}: final surfaces of the two finest grids where both are >= {1000 * FRONT_H:g} mm thick, "
+                                "max |dz| / h0 (median)", f"{pct(d.max() / 0.1)} ({1000 * np.median(d):.2f} mm); L1(h) "
+                                f"{pct(shape_difference(profile(x), profile(y), 0.1)[1])}",
+                                "< 1 % (the issue's grid criterion, on the pile without its toe film)", bool(d.max() / 0.1 < 0.01)))
+    for label, k in (("mu(I)", 0), ("regularised", 1)):
+        runs = [pr[k] for pr in full]
+        sec.claims.append(Claim(f"{label}: runout / {1000 * FRONT_H:g} mm front, change each grid to the next", ", ".join(
+            f"{x.s['cells'][0]}->{y.s['cells'][0]}: {pct(rel(x.probe['runout'], y.probe['runout']))} / "
+            f"{pct(rel(fronts[x.name], fronts[y.name]))}" for x, y in zip(runs, runs[1:])),
+            "report (does a well-posed friction make the runout converge?)", None))
+    plot_profiles("regularised", [(r.name, profile(r), {"ls": "-" if r is a_ else "--"})
+                                            for a_, b_ in full for r in (a_, b_)], "C4: mu(I) and regularised mu(I)")
+    return sec
+
+
+def _I_args(I, fr):
+    """(S_norm, p) that give the inertial number I for friction law fr (at p = 1000 Pa)."""
+    p = 1000.0
+    return I / (2.0 * fr.d) * np.sqrt(p / fr.rho_s), p
+
+
 ARITH = ['physics.edge_viscosity="arithmetic"']
 
 
@@ -1205,7 +1316,7 @@ def edge_means():
 
 EXPERIMENTS = {f.__name__: f for f in (edge_means, criteria_a05, criteria_a2, criteria_ring, shape_measures, dissipation, shear_bands, grid_c4, grid_a05,
                                       timestep, viscosity_passes, thesis_mode, pressure_modes, nu_max, smooth_base, friction_models, c4_timing, c4_pressure,
-                                      runout_scaling, lode_strain_rate, reproducibility)}
+                                      runout_scaling, lode_strain_rate, regularised_mu_i, reproducibility)}
 
 
 def shown(path):
