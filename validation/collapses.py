@@ -1106,7 +1106,7 @@ def pressure_modes():
         d = shape_difference(profile(r), ref, 0.1)[0] if r.s["sim_time_s"] == full[0][1].s["sim_time_s"] else np.nan
         sec.rows.append([r.name] + r.cols() + [f"{r.case.time.cfl:g}", f"{r.s['sim_time_s']:g}", f3(r.probe["runout"]),
                                                "" if np.isnan(d) else pct(d), "%.2f (%.2f)" % r.p_noise,
-                                               "%.0f (%.0f)" % r.slip_lines])
+                                               "%g (%g)" % r.slip_lines])
     sec.notes.append("p noise as in the runs table: the rms of the summed second differences of p inside the slide "
                      "over rho g dz, median (max) over the frames after t = 0. A persistent grid-scale mode shows "
                      "as a diagonal line of cells at negative pressure and nu_min, a slip line the pile then fails along. "
@@ -1222,11 +1222,11 @@ def regularised_mu_i():
             d = "" if r is a else pct(shape_difference(p, pa, 0.1)[0])
             sec.rows.append([r.name] + r.cols() + [label, f"{r.case.time.cfl:g}", f"{r.s['sim_time_s']:g}", f3(r.probe["runout"]),
                                                    f3(fronts[r.name]), f3(r.probe["height"]), d, "%.2f (%.2f)" % r.p_noise,
-                                                   "%.0f (%.0f)" % r.slip_lines])
+                                                   "%g (%g)" % r.slip_lines])
     full = pairs[:-1]
     sec.claims.append(Claim("slip-line cells per frame, median (max), mu(I) -> regularised, CFL 0.5",
-                            "; ".join(f"{a.s['cells'][0]}x{a.s['cells'][1]} " + "%.0f (%.0f)" % a.slip_lines + " -> "
-                                      + "%.0f (%.0f)" % b.slip_lines for a, b in full), "report", None))
+                            "; ".join(f"{a.s['cells'][0]}x{a.s['cells'][1]} " + "%g (%g)" % a.slip_lines + " -> "
+                                      + "%g (%g)" % b.slip_lines for a, b in full), "report", None))
     worst = max(b.slip_lines[0] for _, b in pairs)
     sec.claims.append(Claim("regularised mu(I): slip-line cells per frame, largest median over all grids and both CFL",
                             f"{worst:g} (largest in any frame: {max(b.slip_lines[1] for _, b in pairs):g}; mu(I): "
@@ -1386,7 +1386,7 @@ def write_report(args, names, sections, t0):
               "|---" * 12 + "|"]
     for r in RUNS.values():
         lines.append(f"| {r.name} | " + " | ".join(r.cols()) + f" | {r.s['compile_time_s']:.1f} | {r.s['step_time_s']:.0f} | "
-                     f"{r.s['dt']['mean']:.3g} | {r.p_noise[0]:.2f} ({r.p_noise[1]:.2f}) | " + "%.0f (%.0f)" % r.slip_lines
+                     f"{r.s['dt']['mean']:.3g} | {r.p_noise[0]:.2f} ({r.p_noise[1]:.2f}) | " + "%g (%g)" % r.slip_lines
                      + f" | {r.s['status']} | {'yes' if r.cached else 'no'} |")
     atomic_write_text(args.md, "\n".join(lines) + "\n")  # a reader never sees half a report
     print(f"wrote {args.md}: {count['PASS']} PASS, {count['FAIL']} FAIL, {count['INFO']} INFO"
