@@ -31,9 +31,11 @@ def test_check_names_the_friction_walls_and_their_law():
     r = runner.invoke(app, ["check", c4])
     assert r.exit_code == 0, r.stderr
     assert "y_lo: mu_wall 0.317 (coulomb)" in r.stdout
+    assert "wall_normal_stress" in r.stdout and "traction" in r.stdout
     r = runner.invoke(app, ["check", c4, "--set", 'boundaries.y_lo={type="no_slip", mu_wall=0.3, wall_law="face_viscosity"}'])
     assert r.exit_code == 0, r.stderr
     assert "y_lo: mu_wall 0.3 (face_viscosity)" in r.stdout
+    assert "wall_normal_stress" not in r.stdout  # the option changes the Coulomb law only
 
 
 def check_output(example, overrides):

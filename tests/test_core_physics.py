@@ -241,6 +241,33 @@ def test_wall_friction_decelerates_a_plug_at_mu_g():
     assert abs(U - expected) / expected < 0.01
 
 
+def test_coulomb_wall_takes_the_normal_traction():
+    """physics.wall_normal_stress: the Coulomb wall multiplies mu_wall by the normal traction
+    p_w - 2 eta D_nn ("traction", default) or by p_w alone ("pressure"). On a field that slides
+    at 1 m/s and stretches along the floor (D_nn = dw/dz = -s) with p = 0 and eta = 7 Pa s, the
+    implicit drag per unit speed of the floor faces differs by exactly mu_wall 2 eta s A; the
+    "face_viscosity" law is unchanged by the option."""
+    mu, s_rate, eta0 = 0.317, 2.0, 7.0
+    drags = {}
+    for law in ("coulomb", "face_viscosity"):
+        for stress in ("traction", "pressure"):
+            case = _sliding_layer_case({"model": "newtonian", "nu": 1.0}, {"type": "no_slip", "mu_wall": mu, "wall_law": law}, 0.1)
+            case = case.model_copy(update={"physics": case.physics.model_copy(update={"wall_normal_stress": stress})})
+            model, geom, st, _ = build(case)
+            g = model.grid
+            zf = np.arange(g.shape[1] + 1) * g.dx[1]
+            w = -s_rate * np.broadcast_to(zf, g.face_shape(1))
+            u = (jnp.ones(g.face_shape(0)), jnp.asarray(w))
+            drags[law, stress] = np.asarray(model.wall_drag(u, jnp.zeros(g.shape), st.alpha, jnp.full(g.shape, eta0))[0])
+    area = model.grid.dx[0]  # per unit depth (planar): face length along the floor
+    diff = drags["coulomb", "traction"] - drags["coulomb", "pressure"]
+    # interior floor faces (the two periodic end faces are one face, half on each)
+    assert np.allclose(diff[1:-1, 0], mu * 2 * eta0 * s_rate * area, rtol=1e-12)
+    assert np.allclose(diff[[0, -1], 0], 0.5 * mu * 2 * eta0 * s_rate * area, rtol=1e-12)
+    assert np.all(diff[:, 1:] == 0)
+    assert np.array_equal(drags["face_viscosity", "traction"], drags["face_viscosity", "pressure"])
+
+
 def _granular_plug_case(law, nu_min, T):
     """A granular layer (DP, mu = 0.5, nu_max = 100: a plug, as its shear stays below half its
     strength) on a friction floor mu_wall = 0.05 with the given wall law."""

@@ -28,6 +28,7 @@ import argparse
 import json
 import os
 import time
+import tomllib
 import traceback
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -173,21 +174,49 @@ class Section:
         return out + [c.line() for c in self.claims] + [""]
 
 
+def _cached(out: Path, case):
+    """The completed run's summary in ``out`` if it ran ``case``, else None."""
+    done = out / "summary.json"
+    old = json.loads(done.read_text()) if done.exists() else {}
+    ok = (not S["force"] and old.get("status") == "completed"
+          and same_case(out / "case.toml", case, old.get("edge_viscosity")))
+    return old if ok else None
+
+
 def run(name, key, overrides=()) -> Run:
-    """load_case + run_case into OUT/name, reusing a completed run with the same case.toml."""
+    """load_case + run_case into OUT/name, reusing a completed run with the same case.toml.
+
+    Two processes (e.g. one per core, with different --only lists) may share OUT: a run is made
+    under OUT/name.lock, taken with O_EXCL, and a process that finds the lock waits for the
+    other's result. A lock left by a killed process must be deleted by hand (its path is printed)."""
     if name in RUNS:
         return RUNS[name]
     out = S["out"] / name
     case = load_case(examples_dir() / f"{CASES[key][0]}.toml", list(overrides))
-    done = out / "summary.json"
-    old = json.loads(done.read_text()) if done.exists() else {}
-    cached = (not S["force"] and old.get("status") == "completed"
-              and same_case(out / "case.toml", case, old.get("edge_viscosity")))
-    if cached:
-        s = old
-    else:
-        print(f"  running {name} ...", flush=True)
-        s = run_case(case, out, progress=False)
+    s = _cached(out, case)
+    cached = s is not None
+    lock = S["out"] / f"{name}.lock"
+    waited = False
+    while s is None:
+        try:
+            S["out"].mkdir(parents=True, exist_ok=True)
+            os.close(os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        except FileExistsError:
+            if not waited:
+                print(f"  waiting for {name} (another process holds {lock}) ...", flush=True)
+                waited = True
+            time.sleep(5)
+            s = _cached(out, case)
+            cached = s is not None
+            continue
+        try:
+            s = _cached(out, case)  # finished by the other process just before the lock was taken
+            cached = s is not None
+            if s is None:
+                print(f"  running {name} ...", flush=True)
+                s = run_case(case, out, progress=False)
+        finally:
+            lock.unlink(missing_ok=True)
     print(f"  {name}: {s['steps']} steps, {s['wall_time_s']:.0f} s{' (cached)' if cached else ''}", flush=True)
     RUNS[name] = Run(name, out, s, case, cached)
     return RUNS[name]
@@ -203,9 +232,18 @@ NEUTRAL_NEW_FIELDS = {
     'lode_strain_rate = "cell"': lambda old: True,  # the only behaviour before the field (2026-12-17)
     'lode_strain_rate = "filtered"': lambda old: "mohr_coulomb" not in old and "matsuoka_nakai" not in old,
     "predictor_tol = 0.0001": lambda old: True,
+    'wall_normal_stress = "pressure"': lambda old: True,  # the only behaviour before the field (2026-12-17)
+    'wall_normal_stress = "traction"': lambda old: not _coulomb_wall(old),
     "predicted_pressure_gradient = false": lambda old: _lagged(old),
     "predicted_pressure_gradient = true": lambda old: not _lagged(old),
 }
+
+
+def _coulomb_wall(toml_text: str) -> bool:
+    """Whether a case.toml has a friction wall with the "coulomb" law (the one that
+    physics.wall_normal_stress changes)."""
+    b = tomllib.loads(toml_text).get("boundaries", {})
+    return any(isinstance(v, dict) and v.get("mu_wall") and v.get("wall_law", "coulomb") == "coulomb" for v in b.values())
 
 
 def _lagged(toml_text: str) -> bool:
@@ -1170,6 +1208,56 @@ def lode_strain_rate():
     return sec
 
 
+PRESSURE_N = ['physics.wall_normal_stress="pressure"']
+
+
+def film_pressure_ratio(r: Run, t=0.4):
+    """Median over the toe's film columns (5-10 mm thick, beyond x = 0.25 m) at time t of the wall
+    pressure p_w = p + rho g dz/2 of the bottom row over the film's weight rho_sand g h."""
+    _, (xn, zn), f = frame(r, t)
+    dz, g = zn[1] - zn[0], float(np.linalg.norm(r.case.physics.gravity))
+    h = f["alpha.sand"].sum(axis=1) * dz
+    x = 0.5 * (xn[1:] + xn[:-1])
+    on = (h >= 0.005) & (h <= 0.010) & (x > 0.25)
+    pw = f["p"][:, 0] + f["rho"][:, 0] * g * dz / 2
+    return float(np.median(pw[on] / (r.case.materials["sand"].density * g * h[on]))) if on.any() else float("nan")
+
+
+def wall_normal_stress():
+    """C4's Coulomb base with the normal traction (p - 2 eta D_nn, the default since 2026-12-17)
+    against the wall pressure p alone (before), on the grid-study grids: runout, 5 mm front, end."""
+    sec = Section("Coulomb base: normal traction vs pressure (C4)",
+                  ["run"] + RUN_COLS + ["normal stress", "runout m", f"front h >= {1000 * FRONT_H:g} mm, m", "height m",
+                                        "settled at s", "max dz/h0 vs pressure", "film p_w / (rho g h) at 0.4 s"])
+    mu = 0.317
+    sec.notes.append(
+        "The Coulomb wall law takes tau = mu_wall sigma_n. With physics.wall_normal_stress = \"pressure\" sigma_n was the "
+        "wall pressure p_w; \"traction\" takes the normal traction p_w - 2 eta D_nn (D_nn: the wall cell's strain rate "
+        "normal to the wall). They differ where the slide stretches as it slides: a yielding film in extension has "
+        "2 eta |D_nn| = mu p, so p = rho g (h - z) / (1 + mu) and, with mu(I)'s mu ~ 0.6, the base felt about 0.63 of "
+        f"the film's weight. The \"pressure\" runs are those made before the option existed (renamed *_pressure). mu_wall = {mu}.")
+    grids = G("grid_c4") + G("grid_c4_finer")
+    pairs = [(c4_run(c, "pressure", PRESSURE_N), c4_run(c)) for c in grids]
+    for a, b in pairs:
+        pa = profile(a)
+        for label, r in (("pressure", a), ("traction", b)):
+            sec.rows.append([r.name] + r.cols() + [label, f3(r.probe["runout"]), f3(front_at_thickness(profile(r), FRONT_H)),
+                                                   f3(r.probe["height"]), f"{settle_time(r):.3f}",
+                                                   "" if r is a else pct(shape_difference(profile(r), pa, 0.1)[0]),
+                                                   f"{film_pressure_ratio(r):.3f}"])
+    sec.claims.append(Claim("film wall pressure over its weight at 0.4 s, \"pressure\" runs", " / ".join(
+        f"{film_pressure_ratio(a):.3f}" for a, _ in pairs) + f" (1 / (1 + mu) = {1 / 1.6:.3f} for mu = 0.6)",
+        "report (the friction the toe's film slid on, as a share of mu_wall rho g h)", None))
+    for label, k in (("pressure", 0), ("traction", 1)):
+        runs = [pr[k] for pr in pairs]
+        sec.claims.append(Claim(f"{label}: runout / {1000 * FRONT_H:g} mm front, change each grid to the next; settled at", ", ".join(
+            f"{x.s['cells'][0]}->{y.s['cells'][0]}: {pct(rel(x.probe['runout'], y.probe['runout']))} / "
+            f"{pct(rel(front_at_thickness(profile(x), FRONT_H), front_at_thickness(profile(y), FRONT_H)))}"
+            for x, y in zip(runs, runs[1:])) + "; " + " / ".join(f"{settle_time(r):.3f}" for r in runs) + " s",
+            "report (the grid claims are in the grid study, with the default)", None))
+    return sec
+
+
 # the smallest round mu_inf for which C4's mu(I) (Table II.1) has a well-posed window at all
 # (the threshold is mu_inf = 0.217); it adds 0.03 to mu at I = 0.3, C4's largest inertial numbers
 BG_MU_INF = 0.3
@@ -1316,7 +1404,7 @@ def edge_means():
 
 EXPERIMENTS = {f.__name__: f for f in (edge_means, criteria_a05, criteria_a2, criteria_ring, shape_measures, dissipation, shear_bands, grid_c4, grid_a05,
                                       timestep, viscosity_passes, thesis_mode, pressure_modes, nu_max, smooth_base, friction_models, c4_timing, c4_pressure,
-                                      runout_scaling, lode_strain_rate, regularised_mu_i, reproducibility)}
+                                      runout_scaling, lode_strain_rate, regularised_mu_i, wall_normal_stress, reproducibility)}
 
 
 def shown(path):

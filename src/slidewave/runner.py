@@ -178,6 +178,7 @@ def build(case):
                    effective_pressure=case.physics.effective_pressure,
                    basal_pressure=case.physics.basal_pressure, edge_viscosity=case.physics.edge_viscosity,
                    lode_strain_rate=case.physics.lode_strain_rate,
+                   wall_normal_stress=case.physics.wall_normal_stress,
                    p_hydrostatic=hydrostatic_pore_pressure(case, grid))
     t = case.time
     num = Numerics(cfl=t.cfl, dt_max=t.dt_max, dt_init=t.dt_init, viscous_cfl=t.viscous_cfl,
@@ -237,6 +238,9 @@ def describe_case(case) -> dict[str, Any]:
     friction = [f"{name}: mu_wall {b.mu_wall:g} ({b.wall_law or 'coulomb'})" for _, _, name, b in _friction_walls(case)]
     if friction:
         out["friction_walls"] = ", ".join(friction)
+    if any((b.wall_law or "coulomb") == "coulomb" for _, _, _, b in _friction_walls(case)):
+        out["wall_normal_stress"] = (f"{case.physics.wall_normal_stress} (the normal stress of the Coulomb walls: "
+                                     + ("p - 2 eta D_nn)" if case.physics.wall_normal_stress == "traction" else "p)"))
     if case.solids:  # cut cells cost a moment; only cases with solids need the check
         check_open_volume(case, build_geometry(case, grid), region_fills(case, grid))
     if int(np.prod(coarse)) > 512:

@@ -557,6 +557,13 @@ class Physics(_Model):
                                 'gradients (||D|| and the pressure stay the cell\'s); "cell" (before 2026-12-17) takes '
                                 'each cell\'s own MAC strain rate, whose normal components come from its own faces '
                                 'alone, which let slip lines one cell wide grow along the grid diagonal')
+    wall_normal_stress: Literal["traction", "pressure"] = Field(
+        "traction", description='"traction" (default) or "pressure": the normal stress that Coulomb friction walls '
+                                '(mu_wall, wall_law "coulomb") multiply by mu_wall. "traction" takes the normal '
+                                'traction p - 2 eta D_nn on the wall; "pressure" (before 2026-12-17) the wall pressure '
+                                'p alone, which is less where a layer stretches as it slides: a yielding granular film '
+                                'carries part of its weight in its deviatoric stress, and its p is only about '
+                                '1 / (1 + mu) of its weight. The "face_viscosity" law keeps the pressure (the thesis\' form)')
 
 
 class Time(_Model):

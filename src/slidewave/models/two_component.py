@@ -99,6 +99,7 @@ class Physics:
     basal_pressure: str = "wall"  # "wall": rheology pressure at the wall in wall-adjacent cells
     edge_viscosity: str = "auto"  # shear-edge mean: "harmonic", "arithmetic", "layered", "auto" (layered if granular)
     lode_strain_rate: str = "filtered"  # "filtered" or "cell": the D whose Lode angle MC / MN take (filtered_121)
+    wall_normal_stress: str = "traction"  # Coulomb friction walls: "traction" (p - 2 eta D_nn) or "pressure" (p)
 
 
 @dataclass(frozen=True)
@@ -454,7 +455,7 @@ class Model:
             # open volumes: eta x open fraction scales the cell and edge dissipation volumes
             eta_solve = jnp.where(geom.open_frac > 0, eta, 0.0)
             embedded = self.embedded_wall_drag(eta, geom)
-        drag = self.wall_drag(u_rheo, p_rheo, alpha) if self.frictions else None
+        drag = self.wall_drag(u_rheo, p_rheo, alpha, eta) if self.frictions else None
         drag = _add_drag(drag, embedded)
         # without predictor steps, friction walls get a Picard pass below with the friction of the
         # new sliding speed, and this solve only predicts that speed: 1e-7 instead of 1e-9 here
@@ -471,7 +472,7 @@ class Model:
         pre = jnp.asarray(0)
         if picard:  # one Picard pass: friction from the new sliding speed (O(dt^2) lag)
             pre = vinfo.iterations
-            drag = _add_drag(self.wall_drag(u_visc, p_rheo, alpha), embedded)
+            drag = _add_drag(self.wall_drag(u_visc, p_rheo, alpha, eta), embedded)
             u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_visc,
                                               atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac,
                                               shear_inv=geom.shear_inv)
@@ -488,12 +489,17 @@ class Model:
             out.append(geom.wall_coef[d] * num / jnp.maximum(den, 0.5))
         return tuple(out)
 
-    def wall_drag(self, u, p, alpha, u_reg: float = 1e-4):
+    def wall_drag(self, u, p, alpha, eta=None, u_reg: float = 1e-4):
         """Implicit Coulomb friction on friction walls (thesis II.3), per axis on faces (kg/s).
 
         The shear stress on the wall is mu_wall times the wall pressure p_w (the wall-adjacent
         cell's pressure extrapolated hydrostatically over the half cell), against the sliding
-        direction. Lagged in |u| and p, implicit in u, it enters the viscous system as a diagonal
+        direction. With ``physics.wall_normal_stress = "traction"`` and ``eta`` (the cells'
+        viscosity, Pa s) the ``coulomb`` law takes the normal traction p_w - 2 eta D_nn instead,
+        D_nn the wall-adjacent cell's strain rate normal to the wall (1/s): a layer that slides and
+        stretches along the wall thins (D_nn < 0), and a yielding granular layer then carries
+        part of its weight in its deviatoric stress, so p alone is only about 1 / (1 + mu) of the
+        weight there. Lagged in |u| and p, implicit in u, it enters the viscous system as a diagonal
         term k = tau A / |u| on the wall-adjacent tangential faces (u: their speed, m/s), by law:
 
         - ``coulomb``: tau = mu_wall p_w u / max(|u|, u_reg), u_reg in m/s.
@@ -519,6 +525,11 @@ class Model:
             # + rho g h/2 towards a floor (side 0 with gravity pointing at it), - towards a ceiling
             toward = -self.phys.gravity[e] if side == 0 else self.phys.gravity[e]
             p_layer = p[lay] + rho[lay] * toward * 0.5 * g.dx[e]
+            if law != "face_viscosity" and eta is not None and self.phys.wall_normal_stress == "traction":
+                ue = u[e]
+                inner, outer = (slice(1, 2), slice(0, 1)) if side == 0 else (slice(-1, None), slice(-2, -1))
+                D_nn = (ue[st.sl(nd, e, inner)] - ue[st.sl(nd, e, outer)]) / g.dx[e]
+                p_layer = p_layer - 2.0 * eta[lay] * D_nn
             for d in range(nd):
                 if d == e:
                     continue
