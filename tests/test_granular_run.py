@@ -92,11 +92,11 @@ def c4_coarse(tmp_path_factory):
 def test_c4_smooth_base_and_nu_max_coarse(c4_coarse):
     """C4 at 48x20 for 0.5 s, the coarse version of two validation claims (validation/collapses.py
     runs them at 96x40): the smooth base (mu_wall = 0.317, sec. II.3.3, Fig. II.21) lets the pile
-    run out further than a no-slip base (measured +18.8 % here, +21 % with the arithmetic shear
-    edges used before 2026-12-17; asserted > 3 %), with
-    either wall law (face_viscosity +22.6 % here, where its nu_min floor does not bind yet: mixing
-    the wall viscosity by volume fraction (I.37) scales the friction of a partly filled toe cell
-    by its sand fraction, which mu_wall x pressure does not), and
+    run out further than a no-slip base (measured +5.1 % here with the Coulomb wall on the normal
+    traction, the default since 2026-12-17; +18.8 % on the wall pressure alone; asserted > 3 %),
+    with either wall law (face_viscosity +22.7 % here, where its nu_min floor does not bind yet:
+    mixing the wall viscosity by volume fraction (I.37) scales the friction of a partly filled toe
+    cell by its sand fraction, which mu_wall x sigma_n does not), and
     a viscosity ceiling nu_max = 0.01 m^2/s instead of 1 turns the pile visco-plastic (Fig. II.16):
     it creeps on to the end wall (0.5 m) and ends flatter (asserted: 0.1 m further, 20 % lower)."""
     s = {}
@@ -113,12 +113,12 @@ def test_c4_smooth_base_and_nu_max_coarse(c4_coarse):
 
 def test_c4_predicted_viscosity_takes_the_time_step_error_out_coarse(c4_coarse):
     """C4 48x20 for 0.5 s: with the granular viscosity and wall friction of the step's start
-    (``time.viscosity_passes = 0``, lagged) the runout at CFL 0.5 is 0.3639 m against 0.3553 m at
-    CFL 0.05 (2.4 %; 96x40: 4 %, validation/collapses.md); most of that is the lag of the
+    (``time.viscosity_passes = 0``, lagged) the runout at CFL 0.5 is 0.3223 m against 0.3147 m at
+    CFL 0.05 (2.4 %; validation/collapses.md has 96x40); most of that is the lag of the
     rheology's pressure. With the default ``time.viscosity_passes = 2`` (viscosity and wall
-    friction of the second predictor step's end) it is 0.3560 vs 0.3553 m (0.19 %; one pass:
-    0.3569 m, 0.44 %; with one pass and the arithmetic shear edges used before 2026-12-17,
-    0.3590 against 0.3595 m, lagged 0.3652 m). Asserted: < 0.5 % with
+    friction of the second predictor step's end) it is 0.3152 vs 0.3147 m (0.18 %). With the
+    Coulomb base on the wall pressure alone (before 2026-12-17) the same three were 0.3639,
+    0.3560 and 0.3553 m (2.4 %, 0.19 %). Asserted: < 0.5 % with
     the predictor, and the lagged CFL 0.5 run > 1 % away from the same reference (so the
     predictor is what closes the gap)."""
     runs = {}
@@ -441,12 +441,14 @@ def test_filtered_lode_strain_rate_removes_one_cell_slip_lines(tmp_path):
 
 
 def test_regularised_mu_i_has_no_slip_lines(tmp_path):
-    """C4 at 96x40 to t = 0.3 s with the Table II.1 mu(I), ill-posed at every I, and with Barker
-    & Gray's regularised mu(I) (mu_inf = 0.3 opens its well-posed window): mu(I) has grown slip
-    lines one cell wide by 0.3 s (5 cells measured, asserted >= 3), the regularised law none at
-    0.1, 0.2 and 0.3 s, as sec. I.5 expected; the fronts stay close (the regularised sand is
-    weaker at small I; 0.3 s runout 0.3539 / 0.3580 m measured, asserted within 5 %). validation/collapses.md, section
-    "Regularised mu(I)", has the grid-study runs (288x112: 49 -> 1 cells)."""
+    """C4 at 192x80 to t = 0.3 s with the Table II.1 mu(I), ill-posed at every I, and with Barker
+    & Gray's regularised mu(I) (mu_inf = 0.3 opens its well-posed window): mu(I) grows slip lines
+    one cell wide by 0.2 s (0, 5, 4 cells at 0.1, 0.2, 0.3 s; asserted >= 3 in one frame), the
+    regularised law none, as sec. I.5 expected; the fronts stay close (the regularised sand is
+    weaker at small I; 0.3 s runout 0.3427 / 0.3444 m, asserted within 5 %). At 96x40 neither
+    grows any since the Coulomb base takes the normal traction (2026-12-17; with the wall
+    pressure alone mu(I) had 5 there). validation/collapses.md, section "Regularised mu(I)", has
+    the grid-study runs."""
     from slidewave.analysis.granular import slip_line_cells
     from slidewave.io.vtk import read_pvd, read_vtr
 
@@ -454,14 +456,14 @@ def test_regularised_mu_i_has_no_slip_lines(tmp_path):
            'rho_s=1430.0, mu_inf=0.3, nu_min=1e-4, nu_max=1.0}')
     lines, runout = {}, {}
     for label, extra in (("mu_I", []), ("regularised", [reg])):
-        ov = ["domain.cells=[96,40]", "time.end=0.3", "output.every=0.1"] + extra
+        ov = ["domain.cells=[192,80]", "time.end=0.3", "output.every=0.1"] + extra
         out = tmp_path / label
         s = run_case(load_case(examples_dir() / "balmforth_kerswell.toml", ov), out, progress=False)
         assert s["status"] == "completed"
         lines[label] = [slip_line_cells(f["D_norm"], f["alpha.sand"])[0]
                         for f in (read_vtr(p)[1] for _, p in read_pvd(out / "fields.pvd")[1:])]
         runout[label] = s["probes"]["runout"]
-    print("C4 96x40 slip-line cells at 0.1, 0.2, 0.3 s:", lines, "runout:", runout)
+    print("C4 192x80 slip-line cells at 0.1, 0.2, 0.3 s:", lines, "runout:", runout)
     assert max(lines["mu_I"]) >= 3
     assert max(lines["regularised"]) == 0
     assert abs(runout["regularised"] - runout["mu_I"]) / runout["mu_I"] < 0.05

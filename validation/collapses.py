@@ -1454,7 +1454,8 @@ def write_report(args, names, sections, t0):
              f"({'coarse --quick grids: numbers are not the thesis resolution' if args.quick else 'full resolution'}). "
              f"Runs in `{shown(args.out)}`, with physics.basal_pressure = \"{phys.basal_pressure}\" and "
              f"physics.edge_viscosity = \"{phys.edge_viscosity}\" ({edge_mean(phys.edge_viscosity, True)} shear "
-             f"edges in these granular cases), time.viscosity_passes = "
+             f"edges in these granular cases), physics.wall_normal_stress = \"{phys.wall_normal_stress}\" (C4's Coulomb "
+             f"base), time.viscosity_passes = "
              f"{Time.model_fields['viscosity_passes'].default}, time.predicted_pressure_gradient = "
              f"{str(Time.model_fields['predicted_pressure_gradient'].default).lower()} (the defaults). Claims: {count['PASS']} PASS, "
              f"{count['FAIL']} FAIL, {count['INFO']} INFO."), ""]
