@@ -45,7 +45,7 @@ from slidewave.io.atomic import atomic_write_text
 from slidewave.io.case import Physics, Time, load_case
 from slidewave.io.vtk import read_pvd, read_vtr
 from slidewave.models.two_component import edge_mean
-from slidewave.rheology.friction import barker_gray_C, mu_I
+from slidewave.rheology.friction import barker_gray_C, barker_gray_min_mu_inf, mu_I
 from slidewave.rheology.registry import make_viscosity
 from slidewave.runner import run_case
 
@@ -1229,7 +1229,7 @@ def wall_normal_stress():
     sec = Section("Coulomb base: normal traction vs pressure (C4)",
                   ["run"] + RUN_COLS + ["normal stress", "runout m", f"front h >= {1000 * FRONT_H:g} mm, m", "height m",
                                         "settled at s", "max dz/h0 vs pressure", "film p_w / (rho g h) at 0.4 s"])
-    mu = 0.317
+    mu = load_case(examples_dir() / f"{CASES['c4'][0]}.toml").boundaries.y_lo.mu_wall
     sec.notes.append(
         "The Coulomb wall law takes tau = mu_wall sigma_n. With physics.wall_normal_stress = \"pressure\" sigma_n was the "
         "wall pressure p_w; \"traction\" takes the normal traction p_w - 2 eta D_nn (D_nn: the wall cell's strain rate "
@@ -1238,28 +1238,30 @@ def wall_normal_stress():
         f"the film's weight. The \"pressure\" runs are those made before the option existed (renamed *_pressure). mu_wall = {mu}.")
     grids = G("grid_c4") + G("grid_c4_finer")
     pairs = [(c4_run(c, "pressure", PRESSURE_N), c4_run(c)) for c in grids]
+    prof = {r.name: profile(r) for pr in pairs for r in pr}
+    front = {n: front_at_thickness(p, FRONT_H) for n, p in prof.items()}
+    ratio = {r.name: film_pressure_ratio(r) for pr in pairs for r in pr}
     for a, b in pairs:
-        pa = profile(a)
         for label, r in (("pressure", a), ("traction", b)):
-            sec.rows.append([r.name] + r.cols() + [label, f3(r.probe["runout"]), f3(front_at_thickness(profile(r), FRONT_H)),
+            sec.rows.append([r.name] + r.cols() + [label, f3(r.probe["runout"]), f3(front[r.name]),
                                                    f3(r.probe["height"]), f"{settle_time(r):.3f}",
-                                                   "" if r is a else pct(shape_difference(profile(r), pa, 0.1)[0]),
-                                                   f"{film_pressure_ratio(r):.3f}"])
+                                                   "" if r is a else pct(shape_difference(prof[r.name], prof[a.name], 0.1)[0]),
+                                                   f"{ratio[r.name]:.3f}"])
     sec.claims.append(Claim("film wall pressure over its weight at 0.4 s, \"pressure\" runs", " / ".join(
-        f"{film_pressure_ratio(a):.3f}" for a, _ in pairs) + f" (1 / (1 + mu) = {1 / 1.6:.3f} for mu = 0.6)",
+        f"{ratio[a.name]:.3f}" for a, _ in pairs) + f" (1 / (1 + mu) = {1 / 1.6:.3f} for mu = 0.6)",
         "report (the friction the toe's film slid on, as a share of mu_wall rho g h)", None))
     for label, k in (("pressure", 0), ("traction", 1)):
         runs = [pr[k] for pr in pairs]
         sec.claims.append(Claim(f"{label}: runout / {1000 * FRONT_H:g} mm front, change each grid to the next; settled at", ", ".join(
             f"{x.s['cells'][0]}->{y.s['cells'][0]}: {pct(rel(x.probe['runout'], y.probe['runout']))} / "
-            f"{pct(rel(front_at_thickness(profile(x), FRONT_H), front_at_thickness(profile(y), FRONT_H)))}"
+            f"{pct(rel(front[x.name], front[y.name]))}"
             for x, y in zip(runs, runs[1:])) + "; " + " / ".join(f"{settle_time(r):.3f}" for r in runs) + " s",
             "report (the grid claims are in the grid study, with the default)", None))
     return sec
 
 
 # the smallest round mu_inf for which C4's mu(I) (Table II.1) has a well-posed window at all
-# (the threshold is mu_inf = 0.217); it adds 0.03 to mu at I = 0.3, C4's largest inertial numbers
+# (the threshold is mu_inf = 0.2175); it adds 0.03 to mu at I = 0.3, C4's largest inertial numbers
 BG_MU_INF = 0.3
 
 
@@ -1285,10 +1287,13 @@ def regularised_mu_i():
                                         "slip-line cells, median (max) per frame"])
     Is = (1e-4, 1e-3, 1e-2, 0.1, 0.3)
     m = dict(case.materials["sand"].viscosity)
+    grid_I = np.logspace(-8, 2, 4001)
+    upper = grid_I[barker_gray_C(grid_I, m["mu1"], m["mu2"], m["I0"], BG_MU_INF) < 0].max()
     sec.notes.append(
         f"C4's mu(I) (mu1 {m['mu1']}, mu2 {m['mu2']}, I0 {m['I0']}) is ill-posed at every I (pressure_modes), so Barker & "
         f"Gray's regularisation has no well-posed window to keep unless their high-I term mu_inf I^2 / (I0 + I) is added: "
-        f"from mu_inf = 0.217 on; here mu_inf = {BG_MU_INF}, which gives I_1^N = {fr.I1N:.4f} (well-posed up to I = 1.24). "
+        f"from mu_inf = {barker_gray_min_mu_inf(m['mu1'], m['mu2'], m['I0']):.4f} on; here mu_inf = {BG_MU_INF}, which gives "
+        f"I_1^N = {fr.I1N:.4f} (well-posed up to I = {upper:.3g}). "
         f"Below I_1^N the friction is their low-I branch sqrt(alpha / ln(A_- / I)), alpha = {fr.alpha}, well-posed and lower "
         "than mu(I): mu at I = " + ", ".join(f"{I:g}" for I in Is) + ": regularised "
         + " / ".join(f"{float(fr(*_I_args(I, fr))):.3f}" for I in Is) + ", mu(I) "
@@ -1301,13 +1306,11 @@ def regularised_mu_i():
     fine = G("grid_c4")[-1]
     short = ["time.end=0.25", "output.every=0.05", "time.cfl=0.1"]
     pairs.append((c4_run(fine, "cfl0.1_end0.25", short), c4_run(fine, "bg_cfl0.1_end0.25", bg + short)))
-    fronts = {}
+    prof = {r.name: profile(r) for pr in pairs for r in pr}
+    fronts = {n: front_at_thickness(p, FRONT_H) for n, p in prof.items()}
     for a, b in pairs:
-        pa = profile(a)
         for label, r in (("mu(I)", a), ("regularised", b)):
-            p = profile(r)
-            fronts[r.name] = front_at_thickness(p, FRONT_H)
-            d = "" if r is a else pct(shape_difference(p, pa, 0.1)[0])
+            d = "" if r is a else pct(shape_difference(prof[r.name], prof[a.name], 0.1)[0])
             sec.rows.append([r.name] + r.cols() + [label, f"{r.case.time.cfl:g}", f"{r.s['sim_time_s']:g}", f3(r.probe["runout"]),
                                                    f3(fronts[r.name]), f3(r.probe["height"]), d, "%.2f (%.2f)" % r.p_noise,
                                                    "%g (%g)" % r.slip_lines])
@@ -1332,12 +1335,12 @@ def regularised_mu_i():
                             "< 1 with the regularised mu(I) (no persistent grid-scale pressure mode)", bool(b.p_noise[0] < 1)))
     for label, k in (("mu(I)", 0), ("regularised", 1)):
         x, y = full[-2][k], full[-1][k]
-        (za, _), (zb, _) = on_ref_columns(profile(x), profile(y))
+        (za, _), (zb, _) = on_ref_columns(prof[x.name], prof[y.name])
         keep = (za >= FRONT_H) & (zb >= FRONT_H)
         d = np.abs(za - zb)[keep]
         sec.claims.append(Claim(f"{label}: final surfaces of the two finest grids where both are >= {1000 * FRONT_H:g} mm thick, "
                                 "max |dz| / h0 (median)", f"{pct(d.max() / 0.1)} ({1000 * np.median(d):.2f} mm); L1(h) "
-                                f"{pct(shape_difference(profile(x), profile(y), 0.1)[1])}",
+                                f"{pct(shape_difference(prof[x.name], prof[y.name], 0.1)[1])}",
                                 "< 1 % (the issue's grid criterion, on the pile without its toe film)", bool(d.max() / 0.1 < 0.01)))
     for label, k in (("mu(I)", 0), ("regularised", 1)):
         runs = [pr[k] for pr in full]
@@ -1345,8 +1348,8 @@ def regularised_mu_i():
             f"{x.s['cells'][0]}->{y.s['cells'][0]}: {pct(rel(x.probe['runout'], y.probe['runout']))} / "
             f"{pct(rel(fronts[x.name], fronts[y.name]))}" for x, y in zip(runs, runs[1:])),
             "report (does a well-posed friction make the runout converge?)", None))
-    plot_profiles("regularised", [(r.name, profile(r), {"ls": "-" if r is a_ else "--"})
-                                            for a_, b_ in full for r in (a_, b_)], "C4: mu(I) and regularised mu(I)")
+    plot_profiles("regularised", [(r.name, prof[r.name], {"ls": "-" if r is a_ else "--"}) for a_, b_ in full for r in (a_, b_)],
+                  "C4: mu(I) and regularised mu(I)")
     return sec
 
 
