@@ -141,9 +141,8 @@ def test_c4_predicted_viscosity_takes_the_time_step_error_out_coarse(c4_coarse):
 @pytest.fixture(scope="module")
 def c4_time_steps(tmp_path_factory):
     """C4 48x20 to 0.8 s (the example's end): runout (m) at CFL 0.5 by default, with the predicted
-    pressure gradient and lagged, and at CFL 0.005 (12864 steps, ~3 min), converged in time
-    but for its start, which only steps of the viscous-CFL-1 size resolve (that step gave 0.3568 m
-    with one pass, validation/collapses.py; README "Status")."""
+    pressure gradient and lagged, and at CFL 0.005 (12630 steps, ~2 min), converged in time
+    (the viscous-CFL-1 step gives 0.3161 m too, validation/collapses.py; README "Status")."""
     runout = {}
     for name, extra in (("cfl 0.5", []), ("cfl 0.005", ["time.cfl=0.005"]),
                         ("gradient cfl 0.5", ["time.predicted_pressure_gradient=true"]),
@@ -158,11 +157,12 @@ def c4_time_steps(tmp_path_factory):
 
 @pytest.mark.validation
 def test_c4_predictor_at_cfl_half_matches_the_converged_time_step(c4_time_steps):
-    """C4 48x20, CFL 0.5 against CFL 0.005. Measured with the layered shear edges: the default
-    (viscosity and friction of the second predictor pass, the step's starting pressure gradient)
-    0.3562 m against 0.3552 m (0.29 %; with one pass 0.3571 against 0.3552 m, 0.53 %); lagged
-    (0 passes) 0.3638 m (2.4 %). Asserted: < 1 % by default and the lagged step > 0.5 % away.
-    (One pass with the arithmetic edges used before: 0.3592 / 0.3620 m, lagged 0.3652 m.)"""
+    """C4 48x20, CFL 0.5 against CFL 0.005. Measured with the Coulomb base on the normal traction
+    (the same cases in validation/runs/collapses, c4_48x20_*): the default (viscosity and friction
+    of the second predictor pass, the step's starting pressure gradient) 0.3171 m against 0.3161 m
+    (0.30 %); lagged (0 passes) 0.3231 m (2.2 %). Asserted: < 1 % by default and the lagged step
+    > 0.5 % away. (On the wall pressure alone, before 2026-12-17: 0.3562 / 0.3552 m, lagged
+    0.3638 m; one pass with the arithmetic edges used before that: 0.3592 / 0.3620 m.)"""
     runout = c4_time_steps
     ref = runout["cfl 0.005"]
     assert abs(runout["cfl 0.5"] / ref - 1.0) < 0.01
@@ -174,8 +174,9 @@ def test_c4_predicted_pressure_gradient_within_0_3_percent_of_the_converged_step
     """With ``time.predicted_pressure_gradient = true`` and arithmetic shear edges (one pass) CFL
     0.5 ran out 0.3614 m against 0.3620 m (0.15 %), the reason the option exists. With layered
     edges and one pass it was 0.3569 against 0.3552 m (0.49 %, a strict xfail then); with the
-    default two passes 0.3561 against 0.3552 m (0.26 %), the default itself 0.29 %. Asserted:
-    < 0.3 %."""
+    default two passes 0.3561 against 0.3552 m (0.26 %). On the normal-traction base (2026-12-17;
+    c4_48x20_ppg in validation/runs/collapses) 0.3167 against 0.3161 m (0.19 %), the default
+    itself 0.30 %. Asserted: < 0.3 %."""
     runout = c4_time_steps
     assert abs(runout["gradient cfl 0.5"] / runout["cfl 0.005"] - 1.0) < 0.003
 
