@@ -4,11 +4,16 @@ and the run time of the subaerial collapse C4 (Figs. II.16-II.21, sec. II.3.1).
 
     .venv/bin/python validation/collapses.py [--quick] [--only NAME[,NAME]] [--out DIR] [--force]
 
-NAME: criteria_a05 criteria_a2 criteria_ring shape_measures dissipation shear_bands grid_c4 grid_a05 timestep viscosity_passes
-thesis_mode nu_max smooth_base c4_timing c4_pressure runout_scaling lode_strain_rate reproducibility (shape_measures / dissipation / shear_bands reuse the criteria runs).
+NAME: edge_means criteria_a05 criteria_a2 criteria_ring shape_measures dissipation shear_bands grid_c4 grid_a05
+timestep viscosity_passes thesis_mode pressure_modes nu_max smooth_base friction_models c4_timing c4_pressure
+runout_scaling lode_strain_rate regularised_mu_i wall_normal_stress reproducibility (shape_measures / dissipation /
+shear_bands reuse the criteria runs; the list is EXPERIMENTS below).
 Writes validation/collapses.md (every measured number and one PASS / FAIL / INFO line per claim)
 and validation/collapses_*.png. Runs go to DIR/<name> (default validation/runs/collapses); a run
-whose summary.json says "completed" for the same case.toml is reused unless --force.
+whose summary.json says "completed" for the same case.toml is reused unless --force. Two
+processes may share DIR (one per core, pinned, with different --only lists): a run is made under a
+lock file and the other process waits for it. Measured 2026-12-17: the 42 C4 runs with a Coulomb
+base, redone for physics.wall_normal_stress, took 52 min wall in two such processes.
 
 Cost (estimated from trial runs of 0.05-0.1 s and the thesis_mode --quick run on 2 otherwise
 idle cores): a step costs ~7 ms at 48x20-80x32, ~20 ms at 120x48, 96x72 and 144x48, ~45 ms at
