@@ -363,22 +363,29 @@ def lode_census(r: Run, beyond: float):
     """One pass over every output frame, slide cells with ||D|| > MIN_RATE: the Lode angle's
     (min, max) [deg], the cells counted, those below -beyond and above beyond [deg], and the
     (min, max) over interior cells only (``_interior``): whether an extreme is a field or a few
-    surface cells."""
-    n = below = above = 0
-    rng, inner = [np.inf, -np.inf], [np.inf, -np.inf]
+    surface cells; and of the cells above beyond, the (min, max) sand fraction and how many have
+    an air neighbour."""
+    n = below = above = above_surface = 0
+    rng, inner, above_alpha = [np.inf, -np.inf], [np.inf, -np.inf], [np.inf, -np.inf]
     for _, path in read_pvd(r.out / "fields.pvd"):
         f = read_vtr(path)[1]
         moving = f["D_norm"] > MIN_RATE
-        th = f["lode_angle"]
-        m = (f["alpha.sand"] > 0.5) & moving
-        for sel, box in ((m, rng), (_interior(f["alpha.sand"]) & moving, inner)):
+        th, a = f["lode_angle"], f["alpha.sand"]
+        m = (a > 0.5) & moving
+        interior = _interior(a)
+        for sel, box in ((m, rng), (interior & moving, inner)):
             if sel.any():
                 box[:] = min(box[0], float(th[sel].min())), max(box[1], float(th[sel].max()))
         n += int(m.sum())
         below += int((m & (th < -beyond)).sum())
-        above += int((m & (th > beyond)).sum())
+        up = m & (th > beyond)
+        above += int(up.sum())
+        above_surface += int((up & ~interior).sum())
+        if up.any():
+            above_alpha[:] = min(above_alpha[0], float(a[up].min())), max(above_alpha[1], float(a[up].max()))
     fin = lambda b: tuple(float(x) if np.isfinite(x) else np.nan for x in b)
-    return {"range": fin(rng), "cells": n, "below": below, "above": above, "interior": fin(inner)}
+    return {"range": fin(rng), "cells": n, "below": below, "above": above, "interior": fin(inner),
+            "above_surface": above_surface, "above_alpha": fin(above_alpha)}
 
 
 def series(r: Run, probe: str):
@@ -513,9 +520,12 @@ def criteria(key, fig):
                                 "report (where the extremes are)", None))
     else:
         sec.claims.append(Claim(f"only negative Lode angles ({frames})", f"{lo:.1f} ... {hi:.1f} deg", "[-30, 0] deg (max <= 1 deg)", hi <= 1.0))
-        sec.claims.append(Claim(f"Lode census ({frames}): cells > 1 deg of all counted; range over interior cells (no air neighbour)",
-                                "; ".join(f"{c} {x['above']} of {x['cells']}, {x['interior'][0]:.1f} ... {x['interior'][1]:.1f} deg"
-                                          for c, x in census.items()),
+        sec.claims.append(Claim(f"Lode census ({frames}): cells > 1 deg of all counted (of them with an air neighbour; "
+                                "their sand fraction); range over interior cells (no air neighbour)",
+                                "; ".join(f"{c} {x['above']} of {x['cells']}"
+                                          + (f" ({x['above_surface']}; alpha {x['above_alpha'][0]:.2f} ... {x['above_alpha'][1]:.2f})"
+                                             if x["above"] else "")
+                                          + f", {x['interior'][0]:.1f} ... {x['interior'][1]:.1f} deg" for c, x in census.items()),
                                 "report (the claim above is the must-show)", None))
     colours = {"DP": "tab:blue", "MC": "tab:red", "MN": "tab:green"}
     curves = [("initial", profile(runs["DP"], 0.0), {"color": "0.6", "lw": 0.8})]
