@@ -1226,13 +1226,19 @@ def lode_strain_rate():
 PRESSURE_N = ['physics.wall_normal_stress="pressure"']
 
 
+def grid_changes(runs, front: dict) -> str:
+    """"NX->NX': runout change / front change" for each grid to the next; ``front``: run name -> m."""
+    return ", ".join(f"{x.s['cells'][0]}->{y.s['cells'][0]}: {pct(rel(x.probe['runout'], y.probe['runout']))} / "
+                     f"{pct(rel(front[x.name], front[y.name]))}" for x, y in zip(runs, runs[1:]))
+
+
 def film_pressure_ratio(r: Run, t=0.4):
     """Median over the toe's film columns (5-10 mm thick, beyond x = 0.25 m) at time t of the wall
     pressure p_w = p + rho g dz/2 of the bottom row over the film's weight rho_sand g h."""
     _, (xn, zn), f = frame(r, t)
     dz, g = zn[1] - zn[0], float(np.linalg.norm(r.case.physics.gravity))
-    h = f["alpha.sand"].sum(axis=1) * dz
     x = 0.5 * (xn[1:] + xn[:-1])
+    h = pile_profile(x, zn, f["alpha.sand"])["h"]
     on = (h >= 0.005) & (h <= 0.010) & (x > 0.25)
     pw = f["p"][:, 0] + f["rho"][:, 0] * g * dz / 2
     return float(np.median(pw[on] / (r.case.materials["sand"].density * g * h[on]))) if on.any() else float("nan")
@@ -1267,10 +1273,8 @@ def wall_normal_stress():
         "report (the friction the toe's film slid on, as a share of mu_wall rho g h)", None))
     for label, k in (("pressure", 0), ("traction", 1)):
         runs = [pr[k] for pr in pairs]
-        sec.claims.append(Claim(f"{label}: runout / {1000 * FRONT_H:g} mm front, change each grid to the next; settled at", ", ".join(
-            f"{x.s['cells'][0]}->{y.s['cells'][0]}: {pct(rel(x.probe['runout'], y.probe['runout']))} / "
-            f"{pct(rel(front[x.name], front[y.name]))}"
-            for x, y in zip(runs, runs[1:])) + "; " + " / ".join(f"{settle_time(r):.3f}" for r in runs) + " s",
+        sec.claims.append(Claim(f"{label}: runout / {1000 * FRONT_H:g} mm front, change each grid to the next; settled at",
+                                grid_changes(runs, front) + "; " + " / ".join(f"{settle_time(r):.3f}" for r in runs) + " s",
             "report (the grid claims are in the grid study, with the default)", None))
     return sec
 
@@ -1359,9 +1363,8 @@ def regularised_mu_i():
                                 "< 1 % (the issue's grid criterion, on the pile without its toe film)", bool(d.max() / 0.1 < 0.01)))
     for label, k in (("mu(I)", 0), ("regularised", 1)):
         runs = [pr[k] for pr in full]
-        sec.claims.append(Claim(f"{label}: runout / {1000 * FRONT_H:g} mm front, change each grid to the next", ", ".join(
-            f"{x.s['cells'][0]}->{y.s['cells'][0]}: {pct(rel(x.probe['runout'], y.probe['runout']))} / "
-            f"{pct(rel(fronts[x.name], fronts[y.name]))}" for x, y in zip(runs, runs[1:])),
+        sec.claims.append(Claim(f"{label}: runout / {1000 * FRONT_H:g} mm front, change each grid to the next",
+                                grid_changes(runs, fronts),
             "report (does a well-posed friction make the runout converge?)", None))
     plot_profiles("regularised", [(r.name, prof[r.name], {"ls": "-" if r is a_ else "--"}) for a_, b_ in full for r in (a_, b_)],
                   "C4: mu(I) and regularised mu(I)")

@@ -235,10 +235,11 @@ def describe_case(case) -> dict[str, Any]:
         out["viscosity_passes"] = f"{n} (no granular material: not used)" if n else "0"
     if any(m is not None and m.surface != "DP" for m in models):
         out["lode_strain_rate"] = f"{case.physics.lode_strain_rate} (the Lode angle of the MC / MN yield factor)"
-    friction = [f"{name}: mu_wall {b.mu_wall:g} ({b.wall_law or 'coulomb'})" for _, _, name, b in _friction_walls(case)]
+    walls = _friction_walls(case)
+    friction = [f"{name}: mu_wall {b.mu_wall:g} ({b.wall_law or 'coulomb'})" for _, _, name, b in walls]
     if friction:
         out["friction_walls"] = ", ".join(friction)
-    if any((b.wall_law or "coulomb") == "coulomb" for _, _, _, b in _friction_walls(case)):
+    if any((b.wall_law or "coulomb") == "coulomb" for _, _, _, b in walls):
         out["wall_normal_stress"] = (f"{case.physics.wall_normal_stress} (the normal stress of the Coulomb walls: "
                                      + ("p - 2 eta D_nn)" if case.physics.wall_normal_stress == "traction" else "p)"))
     if case.solids:  # cut cells cost a moment; only cases with solids need the check
