@@ -244,7 +244,7 @@ def test_plot_run_writes_pngs(tmp_path):
             water = np.clip(0.5 + (h - Z) / 0.05, 0, 1) * (1 - slide)
             u = np.stack([np.sin(Z * 10), -np.cos(X * 10)]) * 0.1 * (t > 0)  # at rest at t = 0
             fields = {"alpha.water": water, "alpha.slide": slide, "alpha.air": 1 - water - slide,
-                      "p": 1e3 * 9.81 * (0.3 - Z), "u": u}
+                      "p": 1e3 * 9.81 * (0.3 - Z), "u": u, "D_norm": np.abs(np.cos(Z * 10))}  # as every run
             series.write(grid, fields, t)
             pw.sample(fields, t)
     with warnings.catch_warnings():

@@ -175,7 +175,8 @@ def plot_analysis_snapshot(vtr_path: str | os.PathLike, png_path: str | os.PathL
                            component: str | None = None) -> Path | None:
     """One PNG of the granular analysis fields of one ``.vtr`` file (a run with
     ``output.analysis``), shown in the slide (``alpha.<component>`` > 0.5) only, with its
-    0.5 contour; None if the file has no analysis fields."""
+    0.5 contour; None if the file has no analysis fields (``D_norm`` alone, which every run
+    writes, is not one: a dam break gets no granular maps)."""
     from matplotlib.colors import ListedColormap, LogNorm
     from matplotlib.figure import Figure
 
@@ -183,6 +184,8 @@ def plot_analysis_snapshot(vtr_path: str | os.PathLike, png_path: str | os.PathL
     coords, fields = read_vtr(vtr_path)
     cut, xn, zn = _section(coords)
     panels = [p for p in ANALYSIS_PANELS if p[0] in fields]
+    if all(p[0] == "D_norm" for p in panels):  # every run writes ||D||; only output.analysis the rest
+        return None
     if "lode_angle_slide" in fields:  # one Lode map: the slide's own (the cell's is in the VTK file)
         panels = [p for p in panels if p[0] != "lode_angle"]
     if not panels:
