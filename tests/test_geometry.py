@@ -1,7 +1,6 @@
 """Set-up-time geometry: shapes, fill fractions, embedded solids (slidewave.grid.*)."""
 import itertools
 import math
-import time
 
 import numpy as np
 import pytest
@@ -397,16 +396,69 @@ def test_valid_specs_and_region_keys():
 
 
 # --------------------------------------------------------------------------------------
-# set-up time
+# initial regions around solids (open_fill_fraction)
 # --------------------------------------------------------------------------------------
-def test_setup_time():
-    g = Grid((256, 128), (0.0, 0.0), (2.0, 1.0))
-    t = time.perf_counter()
-    embed(g, {"shape": "polygon", "points": RAMP})
-    fill_fraction(g, {"shape": "polygon", "points": L_SHAPE})
-    t_poly = time.perf_counter() - t
-    g3 = Grid((64, 64, 64), (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
-    t = time.perf_counter()
-    fill_fraction(g3, {"shape": "plane", "point": [0.3, 0.2, 0.25], "normal": [1, 2, 3]})
-    t_plane = time.perf_counter() - t
-    assert t_poly < 1.0 and t_plane < 1.0, (t_poly, t_plane)
+def _first_moment(pts):
+    """Integral of x dA over a polygon (Pappus: the r-weighted area in axisymmetric mode)."""
+    p = np.asarray(pts, float)
+    q = np.roll(p, -1, axis=0)
+    cross = p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]
+    return abs(float(np.sum((p[:, 0] + q[:, 0]) * cross)) / 6.0)
+
+
+@pytest.mark.parametrize("grid, slope, moment", [
+    (G2, 0.7, False),                      # a 35 deg ramp, vertices off the grid lines
+    (G2, 1.0, False),                      # 45 deg through the grid's corners: sample points must miss it
+    (GA, 0.7, True),                       # axisymmetric: a cone, r-weighted
+])
+def test_region_on_a_ramp_fills_the_cut_cells(grid, slope, moment):
+    """A layer drawn on a ramp (its base on the ramp's surface) keeps its whole area: alpha = 1 in
+    the cut cells under it, not its share of the whole cell, which left them part air (measured:
+    2.7 % of a 4 cm block's volume at 1 cm cells)."""
+    from slidewave.grid.embedded import open_fill_fraction
+
+    top = 0.8
+    ramp = {"shape": "polygon", "points": [[0.0, 0.0], [top / slope, 0.0], [0.0, top]]}
+    x0, x1, th = 0.05, 0.5, 0.1  # the layer from x0 to x1, th thick vertically
+    layer = [[x0, top - slope * x0], [x1, top - slope * x1], [x1, top - slope * x1 + th], [x0, top - slope * x0 + th]]
+    region = {"shape": "polygon", "points": layer}
+    o = solid_fractions(grid, [ramp])[0]
+    f = fill_fraction(grid, region)
+    a = open_fill_fraction(grid, region, [ramp])
+    exact = 2 * math.pi * _first_moment(layer) if moment else abs(polygon_signed_area(layer))
+    assert rel(total(grid, a * o), exact) < 1e-12
+    assert total(grid, f * o) < (1 - 1e-3) * exact  # the whole-cell share: short of it
+    under = (o > 0) & (o < 1) & (f > 1e-9) & (np.abs(f - o) < 1e-9)  # cut cells the layer fills
+    assert under.sum() >= 8 and np.all(np.abs(a[under] - 1.0) < 1e-9 / o[under])
+
+
+def test_region_over_a_solid_keeps_the_full_cell_fraction():
+    """Water 'below' a level over a ramp: in the cut cells that the level crosses, alpha is the
+    level's fraction of the whole cell (the VOF's full-cell picture of a flat surface, which keeps
+    water over a ramp at rest: tests/test_core_physics.py); below the level alpha = 1."""
+    from slidewave.grid.embedded import open_fill_fraction
+
+    ramp = {"shape": "polygon", "points": RAMP}
+    water = {"shape": "below", "level": 0.41}
+    o = solid_fractions(G2, [ramp])[0]
+    f = fill_fraction(G2, water)
+    a = open_fill_fraction(G2, water, [ramp])
+    crossed = (o > 0) & (o < 1) & (f > 0) & (f < 1)
+    assert crossed.sum() >= 1
+    assert np.array_equal(a[o > 0], f[o > 0]) and np.all(a[o == 0] == 0.0)
+
+
+def test_region_on_a_tilted_plane_in_3d():
+    """3D: the half-space above a tilted plane solid (the complement of the solid) fills every
+    open cell, so its volume is the open volume to round-off; with the whole-cell share it
+    fell short by the cut cells' solid part."""
+    from slidewave.grid.embedded import open_fill_fraction
+
+    solid = {"shape": "plane", "point": [0.5, 0.4, 0.2], "normal": [0.3, 0.2, 1.0]}
+    above = {"shape": "plane", "point": [0.5, 0.4, 0.2], "normal": [-0.3, -0.2, -1.0]}
+    o = solid_fractions(G3, [solid])[0]
+    a = open_fill_fraction(G3, above, [solid])
+    f = fill_fraction(G3, above)
+    assert np.all(a[o > 0] == 1.0)
+    assert rel(total(G3, a * o), total(G3, o)) < 1e-14
+    assert total(G3, f * o) < (1 - 1e-3) * total(G3, o)

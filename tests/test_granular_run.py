@@ -411,26 +411,42 @@ def test_ring_collapse_spans_the_full_lode_range(ring_coarse):
     assert lo <= -25.0 and hi >= 25.0
 
 
-@pytest.mark.parametrize("edge, lo, hi", [("auto", 0.8, 1.1), ("arithmetic", 0.8, 1.1), ("harmonic", 50.0, None)])
-def test_slope_below_the_friction_angle_creeps_at_nu_max(tmp_path, edge, lo, hi):
+@pytest.mark.parametrize("edge", ["auto", "arithmetic", "harmonic"])
+def test_slope_below_the_friction_angle_creeps_at_nu_max(tmp_path, edge):
     """A 4 cm Drucker-Prager layer (phi = 36.5 deg) on a 20 deg cut-cell ramp is below yield
     everywhere (tan 20 deg = 0.36 < sin phi = 0.595): a Newtonian film at nu_max = 1 m2/s, whose
-    steady kinetic energy is rho (g sin(theta) / nu_max)^2 h^5 L / 15 = 4.68e-5 J/m. With the
-    default edge viscosity ("layered" in granular runs) it creeps at that (measured 0.947 of it at
-    0.1 s; arithmetic edges 0.94; the end walls hold the ends). With harmonic edge means the partly
-    filled surface cells, whose centres see almost no pressure, switch off their neighbours' shear
-    and the surface slides off (measured 407-429 times the creep energy): the check that this test
-    can tell them apart."""
+    velocity along the slope at a distance n from the ramp is g sin(theta) (h n - n^2 / 2) / nu_max
+    (2.68 mm/s at the top). Mid-slope, away from the end walls, with the default edge viscosity
+    ("layered" in granular runs) and with arithmetic edges the profile matches it: measured
+    surface speed +0.7 % (-1.6 % at 128x64; asserted 2 %), and within 2.7 % from n = 10 mm up
+    (asserted 4 %; the first cells above the cut cells are first order). The cut cells at the
+    ramp hold sand in their whole open part; when they held their share of the whole cell, part
+    air, the film slid on that air 11 % too fast and the layer was 2.6 % short of its area. With harmonic edge means the partly
+    filled surface cells, whose centres see almost no pressure, switch off their neighbours'
+    shear and the surface slides off: the check that this test can tell them apart. The whole
+    layer's kinetic energy is printed against the endless film's: the end walls hold the ends
+    (0.738; 0.716 at 128x64)."""
     case = load_case(Path(__file__).parent / "cases" / "creep_ramp.toml", [f'physics.edge_viscosity="{edge}"'])
     s = run_case(case, tmp_path, progress=False)
     h, theta = 0.04, np.radians(20.0)
-    analytic = 1430.0 * (9.81 * np.sin(theta) / 1.0) ** 2 * h ** 5 * (0.4 / np.cos(theta)) / 15.0
-    ratio = s["probes"]["ke"] / analytic
-    print(f"creep on a 20 deg ramp, edge viscosity {edge}: KE / creep KE = {ratio:.3f}")
+    endless = 1430.0 * (9.81 * np.sin(theta) / 1.0) ** 2 * h ** 5 * (0.4 / np.cos(theta)) / 15.0
+    d = np.loadtxt(tmp_path / "probes" / "profile.csv", delimiter=",", skiprows=1)
+    d = d[d[:, 0] == d[-1, 0]]  # the last sample time
+    n, u_t = d[:, 1], d[:, 2] * np.cos(theta) - d[:, 3] * np.sin(theta)  # along the slope, downwards
+    film = 9.81 * np.sin(theta) * (h * n - n ** 2 / 2) / 1.0
+    upper = n >= 0.01 - 1e-9
+    ratio = u_t[upper] / film[upper]
+    print(f"creep on a 20 deg ramp, edge viscosity {edge}: mid-slope u / film u at n = "
+          + " ".join(f"{r:.3f}" for r in ratio) + f"; KE / endless film KE = {s['probes']['ke'] / endless:.3f}")
     v = s["volumes"]["sand"]
+    assert abs(v["initial"] - 0.01702682) / 0.01702682 < 1e-12  # the polygon's area: the cut cells hold sand
     assert abs(v["final"] - v["initial"]) / v["initial"] < 1e-10
+    assert abs(s["probes"]["sand_volume"] - v["final"]) / v["final"] < 1e-12  # the probe weighs cut cells
     assert s["edge_viscosity"] == ("layered" if edge == "auto" else edge)  # the mean the run used
-    assert ratio > lo and (hi is None or ratio < hi)
+    if edge == "harmonic":
+        assert ratio[-1] > 10.0
+    else:
+        assert abs(ratio[-1] - 1.0) < 0.02 and np.all(np.abs(ratio - 1.0) < 0.04)
 
 
 def test_filtered_lode_strain_rate_removes_one_cell_slip_lines(tmp_path):

@@ -160,6 +160,18 @@ def test_integral_box_and_cylinder():
     assert pa.sample({"alpha.slide": cyl}, 0)[0][1] == pytest.approx(math.pi * r0 ** 2 * h0, rel=1e-12)
 
 
+def test_integral_weighs_cut_cells_by_their_open_volume():
+    """Around an embedded ramp alpha is a fraction of each cell's open volume: water filling
+    every open cell integrates to the open area (the triangle's complement), not to the domain's."""
+    from slidewave.grid.embedded import solid_fractions
+
+    ramp = {"shape": "polygon", "points": [[0.0, 0.0], [0.7, 0.0], [0.0, 0.3]]}
+    o = solid_fractions(G2, [ramp])[0]
+    full = (o > 0).astype(float)
+    p = make_probe({"type": "integral", "name": "V", "component": "water"}, G2, COMPS, open_frac=o)
+    assert p.sample({"alpha.water": full}, 0)[0][1] == pytest.approx(1.0 * 0.4 - 0.5 * 0.7 * 0.3, rel=1e-12)
+
+
 def test_integral_kinetic_energy_against_analytic_fields():
     """0.5 rho_c sum(alpha |u|^2 dV): a uniform stream over a box (2D), and a linear radial
     velocity u_r = r over a cylinder (axisymmetric: pi rho h0 int_0^r0 r^3 dr; the cells sum

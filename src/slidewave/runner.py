@@ -133,9 +133,25 @@ def region_fills(case, grid: Grid) -> list[np.ndarray]:
             for reg in case.initial.regions]
 
 
+def region_open_fills(case, grid: Grid, geom: Geometry, fills: list) -> list[np.ndarray]:
+    """Fraction of each cell's open (fluid) volume inside each initial region
+    (``open_fill_fraction``): a region drawn on a solid fills the open part of the cut cells.
+    ``fills``: the regions' ``region_fills``; returned as they are without solids."""
+    if not case.solids:
+        return fills
+    from .grid.embedded import open_fill_fraction
+    from .grid.shapes import shape_from_spec
+
+    solids = [shape_from_spec(_shape_dict(s), grid.ndim, grid.axisymmetric) for s in case.solids]
+    open_frac = np.asarray(geom.open_frac)
+    return [open_fill_fraction(grid, shape_from_spec(_shape_dict(reg), grid.ndim, grid.axisymmetric), solids,
+                               f, open_frac) for reg, f in zip(case.initial.regions, fills)]
+
+
 def initial_fields(case, grid: Grid, components, fills=None):
-    """Component fractions (all components, background first) and face velocities;
-    ``fills``: the regions' ``region_fills`` if already computed."""
+    """Component fractions of the open volume (all components, background first) and face
+    velocities; ``fills``: each region's fraction of the cells' open volume
+    (``region_open_fills``; without solids ``region_fills``), if already computed."""
     nc = len(components)
     frac = np.zeros((nc,) + grid.shape)
     frac[0] = 1.0
@@ -196,10 +212,8 @@ def build(case):
     geom = build_geometry(case, grid)
     fills = region_fills(case, grid)
     check_open_volume(case, geom, fills)
-    frac, u = initial_fields(case, grid, components, fills)
-    frac = frac * np.asarray(geom.open_frac)[None]
-    frac[0] = 0.0
-    alpha = frac[1:] / np.where(np.asarray(geom.open_frac) > 0, np.asarray(geom.open_frac), 1.0)[None]
+    frac, u = initial_fields(case, grid, components, region_open_fills(case, grid, geom, fills))
+    alpha = frac[1:] * (np.asarray(geom.open_frac) > 0)[None]
     u = [np.asarray(x) * np.asarray(geom.face_frac[d] > 0) for d, x in enumerate(u)]
     state = model.initial_state(jnp.asarray(alpha), tuple(jnp.asarray(x) for x in u))
     state = state._replace(u=jax.jit(model.initial_velocity)(state, geom))
@@ -478,7 +492,8 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
     atomic_write_text(out_dir / "case.toml", case.to_toml())
 
     densities = {c: float(case.materials[c].density) for c in components}
-    probes = [make_probe(p, grid, components, densities, case.gravity) for p in case.probe_specs()]
+    open_frac = np.asarray(geom.open_frac) if case.solids else None  # integrals weigh cut cells by it
+    probes = [make_probe(p, grid, components, densities, case.gravity, open_frac) for p in case.probe_specs()]
     pw = ProbeWriter(out_dir, probes, restart_time=restart_time)
     pvd = PvdSeries(out_dir, "fields", restart_time=restart_time)
     vtk_fields = set(case.output.fields)

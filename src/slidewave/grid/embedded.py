@@ -39,12 +39,12 @@ from typing import Iterable, Mapping
 import numpy as np
 
 from .mac import Grid
-from .regions import (_arc_integrals, _coerce, _cyl_disk, _finish, _snap3d, _sphere_cut_cells,
+from .regions import (_CHUNK, _arc_integrals, _coerce, _cyl_disk, _finish, _snap3d, _sphere_cut_cells,
                       face_fraction, fill_fraction, polygon_of)
 from .shapes import Below, Box, Cylinder, Plane, Ring, Shape, Sphere
 
-__all__ = ["solid_fractions", "wall_area", "wall_normals", "embed", "EmbeddedGeometry", "wall_shear_coefficients",
-           "shear_inverse_lengths"]
+__all__ = ["solid_fractions", "open_fill_fraction", "wall_area", "wall_normals", "embed", "EmbeddedGeometry",
+           "wall_shear_coefficients", "shear_inverse_lengths"]
 
 
 def _shapes(grid: Grid, shapes) -> tuple[Shape, ...]:
@@ -496,3 +496,71 @@ def shear_inverse_lengths(grid: Grid, geom: EmbeddedGeometry, min_frac: float = 
                 pair.append(np.pad(inv, pad, constant_values=1.0 / grid.dx[b]))
             out.append(tuple(pair))
     return tuple(out)
+
+
+# --------------------------------------------------------------------------------------
+# initial regions around solids
+# --------------------------------------------------------------------------------------
+SAMPLES = {2: 1024, 3: 2048}  #: sample points per doubly cut cell (open_fill_fraction)
+FIT_TOL = 1e-10  #: fill - open below this: the region may lie in the open part (round-off)
+
+
+def _cell_samples(ndim: int, n: int) -> np.ndarray:
+    """n points (n, ndim) in the unit cube, a Kronecker (R_d) low-discrepancy set: its
+    coordinates are irrational, so none falls on a 'nice' line such as a 45 deg slope
+    through the grid's corners, where two shapes touching along the line would both
+    claim it (shapes are closed sets)."""
+    phi = 2.0
+    for _ in range(64):  # the root of x^(d+1) = x + 1
+        phi = (1.0 + phi) ** (1.0 / (ndim + 1))
+    a = phi ** -np.arange(1, ndim + 1)
+    return np.mod(0.5 + np.arange(1, n + 1)[:, None] * a[None, :], 1.0)
+
+
+def open_fill_fraction(grid: Grid, shape, solids, fill: np.ndarray | None = None,
+                       open_frac: np.ndarray | None = None) -> np.ndarray:
+    """The component fraction (of the open volume, in [0, 1]) an initial region ``shape``
+    gives each cell around the solids ``solids``; 0 in closed cells.
+
+    The VOF's convention in a cut cell is a full cell holding the fraction alpha of its open
+    part (:mod:`slidewave.numerics.vof`), and its volume is alpha x open x V. Two kinds of
+    cut cell (cut by the solid and by the region's boundary) then need different values:
+
+    - the region lies wholly in the open part (a sand layer drawn on a ramp, touching it):
+      alpha = fill / open, so the region keeps its whole volume and the cell is not left part
+      air under the sand (with alpha = fill, a 4 cm block on a 35 deg ramp at 1 cm cells lost
+      2.7 % of its volume, and its cut cells were air pockets along the base);
+    - the region also covers part of the solid there (water "below" a level crossing a ramp):
+      alpha = fill, the region's fraction of the whole cell, as if the solid were not cut out.
+      That is the value a flat free surface has in the full-cell picture, which keeps water at
+      rest over a ramp at rest: the geometric (fill - |region ∩ solid|) / open is not a
+      function of height alone and drove a 1.4 m/s current in 0.2 s (32x16 cells).
+
+    Elsewhere both are the fill fraction (open 1, or fill 0 or 1). Which kind a cell is comes
+    from ``SAMPLES`` points per cell (``_cell_samples``): none inside both the region and a
+    solid, and fill <= open (to ``FIT_TOL``), is the first. ``fill`` and ``open_frac`` save recomputing them.
+    Exact (as the fill fractions) in every cell of the first kind."""
+    shape = _coerce(grid, shape)
+    shapes = _shapes(grid, solids)
+    f = fill_fraction(grid, shape) if fill is None else np.asarray(fill, float)
+    if not shapes:
+        return f
+    o = solid_fractions(grid, shapes)[0] if open_frac is None else np.asarray(open_frac, float)
+    out = np.where(o > 0.0, f, 0.0)
+    idx = np.nonzero((o > 0.0) & (o < 1.0) & (f > 0.0) & (f <= o + FIT_TOL))  # round-off: fill = open + 1e-15
+    if idx[0].size:
+        nd = grid.ndim
+        u = _cell_samples(nd, SAMPLES[nd])
+        lo = np.stack([grid.nodes(d)[idx[d]] for d in range(nd)], axis=-1)  # (m, nd)
+        h = np.asarray(grid.dx)
+        overlap = np.empty(idx[0].size, bool)
+        step = max(1, _CHUNK // u.shape[0])
+        for a in range(0, idx[0].size, step):
+            pts = lo[a:a + step, None, :] + u[None, :, :] * h  # (k, n, nd)
+            in_solid = np.zeros(pts.shape[:2], bool)
+            for s in shapes:
+                in_solid |= s.contains(pts)
+            overlap[a:a + step] = np.any(in_solid & shape.contains(pts), axis=1)
+        sel = tuple(i[~overlap] for i in idx)
+        out[sel] = f[sel] / o[sel]
+    return _finish(out)

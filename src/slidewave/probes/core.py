@@ -365,7 +365,9 @@ class IntegralProbe(Probe):
     type = "integral"
     QUANTITIES = ("volume", "kinetic_energy", "potential_energy")
 
-    def __init__(self, name, grid, component, quantity="volume", density=None, gravity=None):
+    def __init__(self, name, grid, component, quantity="volume", density=None, gravity=None, open_frac=None):
+        """``open_frac``: the cells' open (fluid) fraction around embedded solids, whose alpha
+        is a fraction of the open volume; None without solids."""
         super().__init__(name)
         if quantity not in self.QUANTITIES:
             raise ValueError(f"probe {name!r} (integral): 'quantity' must be one of "
@@ -383,6 +385,8 @@ class IntegralProbe(Probe):
         self.units = (["m^2" if planar else "m^3"] if quantity == "volume"
                       else ["J/m" if planar else "J"])
         self._w = np.broadcast_to(grid.cell_volume * grid.full_volume_factor, grid.shape)
+        if open_frac is not None:
+            self._w = self._w * np.asarray(open_frac, dtype=float)
         if quantity == "potential_energy":
             # -g . x per cell (J/kg), fixed for the run
             self._potential = -sum(float(g) * x for g, x in zip(gravity, grid.mesh()))
@@ -491,11 +495,13 @@ class _Spec:
 
 
 def make_probe(spec: Mapping[str, Any], grid, components: list[str],
-               densities: Mapping[str, float] | None = None, gravity: Sequence[float] | None = None) -> Probe:
+               densities: Mapping[str, float] | None = None, gravity: Sequence[float] | None = None,
+               open_frac=None) -> Probe:
     """Build a probe from its dict spec; ValueError (one line, naming the key) if it is bad.
 
     ``densities`` (kg/m^3 per component) and ``gravity`` (m/s^2, one number per axis) are what
-    ``integral`` probes of energy need."""
+    ``integral`` probes of energy need; ``open_frac`` (the cells' open fraction around embedded
+    solids) is what they need to weigh cut cells by their open volume."""
     if not isinstance(spec, Mapping):
         raise ValueError(f"probe spec must be a table/dict, got {type(spec).__name__}")
     name = spec.get("name")
@@ -560,4 +566,5 @@ def make_probe(spec: Mapping[str, Any], grid, components: list[str],
         return ExtentProbe(name, grid, comp, axis, mode, at, thr, contiguous)
     # integral
     comp = s.component()
-    return IntegralProbe(name, grid, comp, spec.get("quantity", "volume"), (densities or {}).get(comp), gravity)
+    return IntegralProbe(name, grid, comp, spec.get("quantity", "volume"), (densities or {}).get(comp), gravity,
+                         open_frac)
