@@ -442,6 +442,10 @@ def test_slope_below_the_friction_angle_creeps_at_nu_max(tmp_path, edge):
     assert abs(v["initial"] - 0.01702682) / 0.01702682 < 1e-12  # the polygon's area: the cut cells hold sand
     assert abs(v["final"] - v["initial"]) / v["initial"] < 1e-10
     assert abs(s["probes"]["sand_volume"] - v["final"]) / v["final"] < 1e-12  # the probe weighs cut cells
+    from slidewave.io.vtk import read_vtr
+
+    _, frame = read_vtr(sorted((tmp_path / "fields").glob("*.vtr"))[-1])
+    assert frame["open_frac"].min() == 0.0 and frame["open_frac"].max() == 1.0  # the solid, for ParaView and plots
     assert s["edge_viscosity"] == ("layered" if edge == "auto" else edge)  # the mean the run used
     if edge == "harmonic":
         assert ratio[-1] > 10.0

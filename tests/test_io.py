@@ -243,8 +243,10 @@ def test_plot_run_writes_pngs(tmp_path):
             slide = ((X < 0.15 + 0.2 * t) & (Z < 0.08)).astype(float)
             water = np.clip(0.5 + (h - Z) / 0.05, 0, 1) * (1 - slide)
             u = np.stack([np.sin(Z * 10), -np.cos(X * 10)]) * 0.1 * (t > 0)  # at rest at t = 0
+            rock = (Z < 0.05 - 0.2 * (X - 0.5)) & (X > 0.5)  # a solid: closed cells, as a run with solids writes
             fields = {"alpha.water": water, "alpha.slide": slide, "alpha.air": 1 - water - slide,
-                      "p": 1e3 * 9.81 * (0.3 - Z), "u": u, "D_norm": np.abs(np.cos(Z * 10))}  # as every run
+                      "p": 1e3 * 9.81 * (0.3 - Z), "u": u * ~rock, "D_norm": np.abs(np.cos(Z * 10)),  # as every run
+                      "open_frac": np.where(rock, 0.0, 1.0)}
             series.write(grid, fields, t)
             pw.sample(fields, t)
     with warnings.catch_warnings():

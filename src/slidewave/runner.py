@@ -516,6 +516,8 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
     def write_fields(s):
         f = _host(fields_fn(s, geom))
         keep = vtk_select(f)
+        if open_frac is not None:  # the solids, for ParaView (threshold it) and `slidewave plot`
+            keep["open_frac"] = open_frac
         if analysis is not None:
             keep.update(analysis.output_fields(s))
         pvd.write(grid, keep, float(s.t))

@@ -6,7 +6,8 @@
 - ``<series>_NNNNNN.png`` for a few output times of every ``*.pvd`` series in ``out_dir``: one
   panel per component (fraction as a colour map with the 0.5 contour) and one with the
   velocity magnitude, quiver arrows and the 0.5 contours of all components. 2D grids show the
-  x-z (or r-z) plane, 3D grids the x-z plane through the middle of y.
+  x-z (or r-z) plane, 3D grids the x-z plane through the middle of y. Embedded solids (a run
+  with solids writes their cells' ``open_frac``) are mid grey, outlined at open_frac = 0.5.
 - ``probe_<name>.png`` for every ``out_dir/probes/*.csv``: time series (one panel per column);
   line probes (second column ``s``) as profiles along the line at several times.
 - for a run with ``output.analysis``: ``analysis_<series>_NNNNNN.png`` (Lode angle, ||D||, the
@@ -64,6 +65,13 @@ def _panel_size(lx: float, lz: float, width: float = 8.0) -> tuple[float, float]
     return width, min(max(width * 0.8 * lz / max(lx, 1e-300), 1.2), 6.0) + 0.6
 
 
+def _with_solid(name: str):
+    """Colour map ``name`` with NaN (closed, solid cells) drawn mid grey."""
+    import matplotlib
+
+    return matplotlib.colormaps[name].with_extremes(bad="0.6")
+
+
 def plot_snapshot(vtr_path: str | os.PathLike, png_path: str | os.PathLike) -> Path:
     """One PNG of the component fractions and the velocity of one ``.vtr`` file."""
     from matplotlib.figure import Figure
@@ -83,7 +91,11 @@ def plot_snapshot(vtr_path: str | os.PathLike, png_path: str | os.PathLike) -> P
         vel = (np.sqrt(np.sum(u * u, axis=0)), uh, uz)
         panels.append(("|u|", cut(vel[0])))
     if not panels:  # nothing standard: show the scalar fields there are
-        panels = [(k, cut(v)) for k, v in fields.items() if v.ndim == ndim][:4]
+        panels = [(k, cut(v)) for k, v in fields.items() if v.ndim == ndim and k != "open_frac"][:4]
+    # embedded solids (runs with solids write open_frac): grey, outlined, not shown as the
+    # background component that fills them in the alpha fields
+    open_frac = cut(fields["open_frac"]) if "open_frac" in fields else None
+    closed = open_frac == 0.0 if open_frac is not None else None
 
     width, ph = _panel_size(float(xn[-1] - xn[0]), float(zn[-1] - zn[0]))
     fig = Figure(figsize=(width, ph * max(len(panels), 1)), layout="constrained")
@@ -91,25 +103,36 @@ def plot_snapshot(vtr_path: str | os.PathLike, png_path: str | os.PathLike) -> P
     tlabel = f"t = {t:.4g} s" if t is not None else ""
     for i, (name, a) in enumerate(panels):
         ax = fig.add_subplot(len(panels), 1, i + 1)
+        if closed is not None:
+            a = np.where(closed, np.nan, a)
         if name == "|u|":
-            m = ax.pcolormesh(xn, zn, a.T, cmap="magma", shading="flat")
+            m = ax.pcolormesh(xn, zn, a.T, cmap=_with_solid("magma"), shading="flat")
             fig.colorbar(m, ax=ax, label="|u| (m/s)")
             _, uh, uz = vel
             sx = max(1, len(xc) // 24)
             sz = max(1, len(zc) // 12)
             qh, qz = uh[::sx, ::sz], uz[::sx, ::sz]
-            if np.any(qh) or np.any(qz):  # a fluid at rest has no arrows (autoscale would divide by 0)
-                ax.quiver(xc[::sx], zc[::sz], qh.T, qz.T, color="white", angles="xy", pivot="mid")
+            if closed is not None:  # no arrow dots in the solids
+                qh, qz = (np.ma.masked_where(closed[::sx, ::sz], q) for q in (qh, qz))
+            if np.any(qh) or np.any(qz):  # a fluid at rest has no arrows (the scale would divide by 0)
+                # the fastest arrow spans 0.9 of the arrow spacing (matplotlib's autoscale, set by
+                # the mean speed, drew arrows across half the domain where most fluid is still)
+                gap = min(sx * (xn[1] - xn[0]), sz * (zn[1] - zn[0]))
+                top = float(np.max(np.hypot(qh, qz)))
+                ax.quiver(xc[::sx], zc[::sz], qh.T, qz.T, color="white", angles="xy", pivot="mid",
+                          scale_units="xy", scale=top / (0.9 * gap))
             for aa in alphas.values():
                 if min(aa.shape) >= 2 and aa.min() < 0.5 < aa.max():
                     ax.contour(xc, zc, aa.T, levels=[0.5], colors="cyan", linewidths=0.8)
         else:
             is_alpha = name.startswith("alpha.")
-            m = ax.pcolormesh(xn, zn, a.T, cmap="Blues" if is_alpha else "viridis", shading="flat",
+            m = ax.pcolormesh(xn, zn, a.T, cmap=_with_solid("Blues" if is_alpha else "viridis"), shading="flat",
                               vmin=0.0 if is_alpha else None, vmax=1.0 if is_alpha else None)
             fig.colorbar(m, ax=ax, label=_unit_label(name, "1" if is_alpha else None))
-            if is_alpha and min(a.shape) >= 2 and a.min() < 0.5 < a.max():
+            if is_alpha and min(a.shape) >= 2 and np.nanmin(a) < 0.5 < np.nanmax(a):
                 ax.contour(xc, zc, a.T, levels=[0.5], colors="red", linewidths=1.0)
+        if open_frac is not None and min(open_frac.shape) >= 2 and open_frac.min() < 0.5 < open_frac.max():
+            ax.contour(xc, zc, open_frac.T, levels=[0.5], colors="0.25", linewidths=1.0)
         ax.set_title(f"{name}   {tlabel}")
         ax.set_xlabel(f"{hname} (m)")
         ax.set_ylabel("z (m)")
