@@ -26,7 +26,8 @@ single-threaded XLA), so time it on a quiet machine. The full mode has not been 
 empty cache in one go; its runs were made over several sessions and it is several core-hours:
 the C4 Coulomb runs alone 52 min wall on two cores (above), the 384x160 C4 runs ~8 min each, the
 560x224 a05 runs (grid_a05_finer, and criteria at that grid in a05_shape_checks) 915 / 1526 /
-1576 s for DP / MC / MN on one core each (2026-12-18). In --quick, C4 in thesis_mode ends at
+1576 s for DP / MC / MN on one core each (2026-12-18), the 576x224 C4 run (grid_c4_finest) 1846 s
+on one core with the other busy. In --quick, C4 in thesis_mode ends at
 QUICK_C4_THESIS_END = 0.5 s instead of 0.8 s (viscous_cfl = 1 needs dt ~ 2.6e-5 s there).
 """
 from __future__ import annotations
@@ -75,6 +76,9 @@ GRIDS = {  # name: (full, quick); cells must be multiples of 4 (so 80x32, not 90
     # grid_c4 only: one grid finer than the thesis' (dx 1.30 x 1.25 mm), to see whether the toe's
     # film keeps thinning; not in the other experiments that take grid_c4's finest
     "grid_c4_finer": ([[384, 160]], []),
+    # grid_c4 only: twice the thesis' resolution (dx 0.87 x 0.89 mm), so that one refinement step
+    # is a factor 2 (288x112 -> 576x224) and not only the 1.33-1.5 of the steps before it
+    "grid_c4_finest": ([[576, 224]], []),
     # grid_a05 only, the same question for C2 a = 1/2's toe film: dx 0.89 mm (refinement 1.4 from
     # 400x160; 560x224 coarsens to 35x14, a dense coarsest solve)
     "grid_a05_finer": ([[560, 224]], [])}
@@ -757,7 +761,16 @@ def grid(name, runs, label, h0):
 
 
 def grid_c4():
-    return grid("grid_c4", [c4_run(c) for c in G("grid_c4") + G("grid_c4_finer")], "C4 Balmforth & Kerswell (Fig. II.17)", 0.1)
+    runs = [c4_run(c) for c in G("grid_c4") + G("grid_c4_finer") + G("grid_c4_finest")]
+    sec = grid("grid_c4", runs, "C4 Balmforth & Kerswell (Fig. II.17)", 0.1)
+    pair = [r for r in runs if r.s["cells"] in ([288, 112], [576, 224])]
+    if len(pair) == 2:  # the full mode: the thesis grid against twice its resolution
+        a, b = (profile(r) for r in pair)
+        sec.claims.append(Claim("runout and 5 mm front change from the thesis grid 288x112 to twice its resolution, 576x224",
+                                f"{pct(rel(pair[0].probe['runout'], pair[1].probe['runout']))} / "
+                                f"{pct(rel(front_at_thickness(a, FRONT_H), front_at_thickness(b, FRONT_H)))}",
+                                "report (a refinement by 2, where the steps before were 1.33-1.5)", None))
+    return sec
 
 
 def grid_a05():
