@@ -104,6 +104,20 @@ def test_check_bad_case_exits_2(args, start):
     assert "Traceback" not in r.stderr + r.stdout
 
 
+def test_check_names_probes_that_sample_only_solid_cells():
+    """A probe wholly inside the solids would report nothing for the whole run: `check` names it
+    (here the point probe 'base' at (0.1, 0.01) under an added box), and only it."""
+    r = runner.invoke(app, ["check", str(CASES / "dam_break.toml")])
+    assert r.exit_code == 0 and "probes_in_solids" not in r.stdout
+    ramp = '{shape="polygon",points=[[0.3,0.0],[0.5,0.0],[0.5,0.115]]}'
+    r = runner.invoke(app, ["check", str(CASES / "dam_break.toml"), "--set",
+                            f'solids=[{ramp},{{shape="box",lo=[0.05,0.0],hi=[0.15,0.05]}}]'], terminal_width=200)
+    assert r.exit_code == 0, r.stderr
+    line = next(ln for ln in r.stdout.splitlines() if "probes_in_solids" in ln)
+    assert "base (point) samples only cells inside the solids" in line
+    assert not any(n in line for n in ("front", "P1", "section"))
+
+
 def test_check_unreadable_and_broken_files(tmp_path):
     r = runner.invoke(app, ["check", str(tmp_path / "missing.toml")])
     assert r.exit_code == 2 and r.stderr.count("\n") == 1 and "cannot read the case file" in r.stderr

@@ -191,6 +191,55 @@ def check_open_volume(case, geom: Geometry, fills: list) -> None:
                                  allowed="a region that overlaps the open (fluid) part of the domain")
 
 
+def _probe_points(spec: dict, grid: Grid) -> np.ndarray | None:
+    """The points (k, ndim) where a point, line, gauge or extent probe samples; None for the
+    others (integral) and for an extent probe without ``at`` (it scans the whole domain)."""
+    nd = grid.ndim
+    t = spec.get("type")
+    if t == "point":
+        return np.asarray([spec["at"]], float)
+    if t == "line":
+        a, b = np.asarray(spec["start"], float), np.asarray(spec["end"], float)
+        return a + np.linspace(0.0, 1.0, int(spec.get("n", 50)))[:, None] * (b - a)
+    if t in ("gauge", "extent"):
+        axis = nd - 1 if t == "gauge" else spec["axis"]
+        if isinstance(axis, str):  # the names make_probe accepts
+            from .probes import axis_names
+
+            names = {n: i for i, n in enumerate(axis_names(grid))}
+            if nd == 2:
+                names.setdefault("y", 1)
+                names.setdefault("x" if grid.axisymmetric else "r", 0)
+            axis = names[axis]
+        at = spec.get("x" if t == "gauge" else "at")
+        if at is None:
+            return None
+        at = [float(at)] if np.isscalar(at) else [float(v) for v in at]
+        line = grid.centers(axis)
+        pts = np.zeros((line.size, nd))
+        others = [d for d in range(nd) if d != axis]
+        for d, v in zip(others, at):
+            pts[:, d] = v
+        pts[:, axis] = line
+        return pts
+    return None
+
+
+def probes_in_solids(case, grid: Grid, open_frac: np.ndarray) -> list[str]:
+    """Probes that sample only closed (solid) cells, e.g. a runout probe at z = 2 mm over a base
+    raised by a solid: they would report nothing for the whole run. One line per probe."""
+    out = []
+    for spec in case.probe_specs():
+        pts = _probe_points(spec, grid)
+        if pts is None:
+            continue
+        idx = tuple(np.clip(((pts[:, d] - grid.lo[d]) / grid.dx[d]).astype(int), 0, grid.shape[d] - 1)
+                    for d in range(grid.ndim))
+        if np.all(open_frac[idx] == 0.0):
+            out.append(f"{spec['name']} ({spec['type']}) samples only cells inside the solids")
+    return out
+
+
 def build(case):
     """Model, geometry and initial state for a case."""
     grid = case.grid()
@@ -263,7 +312,11 @@ def describe_case(case) -> dict[str, Any]:
         out["wall_normal_stress"] = (f"{case.physics.wall_normal_stress} (the normal stress of the Coulomb walls: "
                                      + ("p - 2 eta D_nn)" if case.physics.wall_normal_stress == "traction" else "p)"))
     if case.solids:  # cut cells cost a moment; only cases with solids need the check
-        check_open_volume(case, build_geometry(case, grid), region_fills(case, grid))
+        geom = build_geometry(case, grid)
+        check_open_volume(case, geom, region_fills(case, grid))
+        buried = probes_in_solids(case, grid, np.asarray(geom.open_frac))
+        if buried:
+            out["probes_in_solids"] = "; ".join(buried)
     if int(np.prod(coarse)) > 512:
         out["warning"] = (f"multigrid stops at {coarse} (few factors of 2 in the cell counts); "
                           "choose cells divisible by 2^k for a fast solve, e.g. " +
