@@ -446,6 +446,8 @@ def test_slope_below_the_friction_angle_creeps_at_nu_max(tmp_path, edge):
 
     _, frame = read_vtr(sorted((tmp_path / "fields").glob("*.vtr"))[-1])
     assert frame["open_frac"].min() == 0.0 and frame["open_frac"].max() == 1.0  # the solid, for ParaView and plots
+    closed = frame["open_frac"] == 0.0
+    assert np.all(frame["alpha.air"][closed] == 0.0) and np.all(frame["alpha.sand"][closed] == 0.0)
     assert s["edge_viscosity"] == ("layered" if edge == "auto" else edge)  # the mean the run used
     if edge == "harmonic":
         assert ratio[-1] > 10.0

@@ -332,7 +332,8 @@ def make_field_fn(model: Model, components):
 
     @jax.jit
     def fields(s: State, geom: Geometry):
-        a = model.full_fractions(s.alpha)
+        # no component inside a solid: the background's 1 - sum would put it there (air in a ramp)
+        a = model.full_fractions(s.alpha) * (geom.open_frac > 0)[None]
         rho = model.density(s.alpha)
         L = velocity_gradient(g, model.sides, s.u)
         eta = model.viscosity(s.alpha, s.u, s.p, D=0.5 * (L + jnp.swapaxes(L, -1, -2)))

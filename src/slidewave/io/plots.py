@@ -92,8 +92,8 @@ def plot_snapshot(vtr_path: str | os.PathLike, png_path: str | os.PathLike) -> P
         panels.append(("|u|", cut(vel[0])))
     if not panels:  # nothing standard: show the scalar fields there are
         panels = [(k, cut(v)) for k, v in fields.items() if v.ndim == ndim and k != "open_frac"][:4]
-    # embedded solids (runs with solids write open_frac): grey, outlined, not shown as the
-    # background component that fills them in the alpha fields
+    # embedded solids (runs with solids write open_frac): grey and outlined, not shown as
+    # empty cells (every alpha is 0 there)
     open_frac = cut(fields["open_frac"]) if "open_frac" in fields else None
     closed = open_frac == 0.0 if open_frac is not None else None
 
