@@ -113,9 +113,25 @@ def test_check_names_probes_that_sample_only_solid_cells():
     r = runner.invoke(app, ["check", str(CASES / "dam_break.toml"), "--set",
                             f'solids=[{ramp},{{shape="box",lo=[0.05,0.0],hi=[0.15,0.05]}}]'], terminal_width=200)
     assert r.exit_code == 0, r.stderr
-    line = next(ln for ln in r.stdout.splitlines() if "probes_in_solids" in ln)
-    assert "base (point) samples only cells inside the solids" in line
-    assert not any(n in line for n in ("front", "P1", "section"))
+    text = " ".join(r.stdout.replace("│", " ").split())  # the table may wrap the line
+    line = text[text.index("probes_in_solids"):]
+    assert line.startswith("probes_in_solids base (point) samples only cells inside the solids")
+    assert not any(f"{n} (" in line for n in ("front", "P1", "section"))
+
+
+def test_check_says_how_much_of_an_inlet_the_solids_close():
+    """An inlet delivers speed x its open window only: `check` names an inlet whose window a solid
+    partly closes (here a box over the lower half of x_lo's 0 ... 0.1 m window)."""
+    ramp = '{shape="polygon",points=[[0.3,0.0],[0.5,0.0],[0.5,0.115]]}'
+    inlet = 'boundaries.x_lo={type="inlet",component="water",velocity=0.5,t_start=0.0,t_end=0.1,range=[0.0,0.1]}'
+    r = runner.invoke(app, ["check", str(CASES / "dam_break.toml"), "--set", inlet, "--set", f"solids=[{ramp}]"],
+                      terminal_width=200)
+    assert r.exit_code == 0 and "inlets_in_solids" not in r.stdout, r.stderr
+    r = runner.invoke(app, ["check", str(CASES / "dam_break.toml"), "--set", inlet, "--set",
+                            f'solids=[{ramp},{{shape="box",lo=[0.0,0.0],hi=[0.05,0.05]}}]'], terminal_width=200)
+    assert r.exit_code == 0, r.stderr
+    text = " ".join(r.stdout.replace("│", " ").split())  # the table may wrap the line
+    assert "inlets_in_solids x_lo: 50 % of the inlet's window is open, the rest lies inside the solids" in text
 
 
 def test_check_unreadable_and_broken_files(tmp_path):

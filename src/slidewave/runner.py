@@ -240,6 +240,24 @@ def probes_in_solids(case, grid: Grid, open_frac: np.ndarray) -> list[str]:
     return out
 
 
+def inlets_in_solids(case, grid: Grid, geom: Geometry) -> list[str]:
+    """Inlets whose window is partly or wholly closed by the solids: they deliver only the open
+    part (speed x open window), which `check` says, per side."""
+    from .models.two_component import inlet_window
+
+    out = []
+    for inlet in _inlets(case, list(case.component_names)):
+        w = inlet_window(grid, inlet)
+        side = 0 if inlet.side == 0 else -1
+        ff = np.take(np.asarray(geom.face_frac[inlet.axis]), side, axis=inlet.axis)
+        area = np.broadcast_to(np.take(grid.face_area(inlet.axis), side, axis=inlet.axis), w.shape)
+        share = float(np.sum(w * ff * area) / np.sum(w * area))
+        if share < 1.0 - 1e-9:
+            out.append(f"{SIDE_NAMES[inlet.axis]}_{('lo', 'hi')[inlet.side]}: {100 * share:.0f} % of the inlet's "
+                       "window is open, the rest lies inside the solids")
+    return out
+
+
 def build(case):
     """Model, geometry and initial state for a case."""
     grid = case.grid()
@@ -317,6 +335,9 @@ def describe_case(case) -> dict[str, Any]:
         buried = probes_in_solids(case, grid, np.asarray(geom.open_frac))
         if buried:
             out["probes_in_solids"] = "; ".join(buried)
+        shut = inlets_in_solids(case, grid, geom)
+        if shut:
+            out["inlets_in_solids"] = "; ".join(shut)
     if int(np.prod(coarse)) > 512:
         out["warning"] = (f"multigrid stops at {coarse} (few factors of 2 in the cell counts); "
                           "choose cells divisible by 2^k for a fast solve, e.g. " +

@@ -156,6 +156,23 @@ def _add_drag(a, b):
     return tuple(x + y for x, y in zip(a, b))
 
 
+def inlet_window(grid: Grid, inlet: Inlet) -> np.ndarray:
+    """Open fraction of each boundary face of the inlet side (face_shape without the normal
+    axis): faces cut by the ends of ``range`` get the covered fraction, so the inflow is
+    speed x range exactly, not rounded to whole cells."""
+    shp = [n for k, n in enumerate(grid.shape) if k != inlet.axis]
+    m = np.ones(shp)
+    if inlet.range is not None:
+        tang = [k for k in range(grid.ndim) if k != inlet.axis]
+        a = tang.index(inlet.tangent)
+        x0 = grid.nodes(inlet.tangent)
+        lo = np.maximum(x0[:-1], inlet.range[0])
+        hi = np.minimum(x0[1:], inlet.range[1])
+        frac = np.clip((hi - lo) / grid.dx[inlet.tangent], 0.0, 1.0)
+        m = m * frac.reshape([-1 if k == a else 1 for k in range(len(shp))])
+    return m
+
+
 class Model:
     """Static set-up of a two-component run; ``step`` is a pure jittable function."""
 
@@ -190,21 +207,7 @@ class Model:
         return m
 
     def _inlet_mask(self, inlet: Inlet) -> np.ndarray:
-        """Open fraction of each boundary face of the inlet side (face_shape without the normal
-        axis): faces cut by the ends of ``range`` get the covered fraction, so the inflow is
-        speed x range exactly, not rounded to whole cells."""
-        g = self.grid
-        shp = [n for k, n in enumerate(g.shape) if k != inlet.axis]
-        m = np.ones(shp)
-        if inlet.range is not None:
-            tang = [k for k in range(g.ndim) if k != inlet.axis]
-            a = tang.index(inlet.tangent)
-            x0 = g.nodes(inlet.tangent)
-            lo = np.maximum(x0[:-1], inlet.range[0])
-            hi = np.minimum(x0[1:], inlet.range[1])
-            frac = np.clip((hi - lo) / g.dx[inlet.tangent], 0.0, 1.0)
-            m = m * frac.reshape([-1 if k == a else 1 for k in range(len(shp))])
-        return m
+        return inlet_window(self.grid, inlet)
 
     def unknown_mask(self, geom: Geometry) -> tuple:
         """Faces whose velocity the viscous solve determines."""
