@@ -455,6 +455,28 @@ def test_slope_below_the_friction_angle_creeps_at_nu_max(tmp_path, edge):
         assert abs(ratio[-1] - 1.0) < 0.02 and np.all(np.abs(ratio - 1.0) < 0.04)
 
 
+def test_submerged_slope_creeps_on_its_buoyant_weight(tmp_path):
+    """The creeping layer under water: gravity and the water's pressure gradient drive it with
+    (rho_s - rho_w) g sin(theta), its viscosity is rho_s nu_max, so its surface moves at
+    (rho_s - rho_w) g sin(theta) h^2 / (2 rho_s nu_max) = 1.31 mm/s mid-slope. Measured +0.9 %
+    with the case's effective pressure II.35-36 (total minus the water's hydrostatic pressure,
+    which lets the top cells yield a little), -1.2 % with the total pressure: below yield the
+    effective pressure hardly enters, so this checks the buoyant drive and the cut cells under
+    water (asserted 2 %, as the creep in air). With the cut cells under the sand filled by their
+    share of the whole cell (water, before 2026-12-18) it crept 11.6 % too fast and was 2.6 %
+    short of its area."""
+    case = load_case(Path(__file__).parent / "cases" / "creep_ramp_submerged.toml")
+    s = run_case(case, tmp_path, progress=False)
+    h, theta, rho_s, rho_w = 0.04, np.radians(20.0), 1950.0, 1000.0
+    d = np.loadtxt(tmp_path / "probes" / "profile.csv", delimiter=",", skiprows=1)
+    d = d[d[:, 0] == d[-1, 0]]
+    u_top = d[-1, 2] * np.cos(theta) - d[-1, 3] * np.sin(theta)
+    film = (rho_s - rho_w) * 9.81 * np.sin(theta) * h ** 2 / (2 * rho_s * 1.0)
+    print(f"submerged creep: mid-slope surface u / buoyant film u = {u_top / film:.4f}")
+    assert abs(s["volumes"]["sand"]["initial"] - 0.01702682) / 0.01702682 < 1e-12
+    assert abs(u_top / film - 1.0) < 0.02
+
+
 def test_filtered_lode_strain_rate_removes_one_cell_slip_lines(tmp_path):
     """C2 a = 2 with Mohr-Coulomb at 96x72 to t = 0.1 s: with the cell's own strain rate for the
     Lode angle (physics.lode_strain_rate = "cell") slip lines one cell wide grow along the grid
