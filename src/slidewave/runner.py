@@ -202,15 +202,9 @@ def _probe_points(spec: dict, grid: Grid) -> np.ndarray | None:
         a, b = np.asarray(spec["start"], float), np.asarray(spec["end"], float)
         return a + np.linspace(0.0, 1.0, int(spec.get("n", 50)))[:, None] * (b - a)
     if t in ("gauge", "extent"):
-        axis = nd - 1 if t == "gauge" else spec["axis"]
-        if isinstance(axis, str):  # the names make_probe accepts
-            from .probes import axis_names
+        from .probes.core import axis_index
 
-            names = {n: i for i, n in enumerate(axis_names(grid))}
-            if nd == 2:
-                names.setdefault("y", 1)
-                names.setdefault("x" if grid.axisymmetric else "r", 0)
-            axis = names[axis]
+        axis = nd - 1 if t == "gauge" else axis_index(grid, spec["axis"])
         at = spec.get("x" if t == "gauge" else "at")
         if at is None:
             return None

@@ -66,6 +66,21 @@ def axis_names(grid) -> tuple[str, ...]:
     return ("r", "z") if grid.axisymmetric else ("x", "z")
 
 
+def axis_index(grid, ax) -> int | None:
+    """The axis an extent probe's ``axis`` names (a name of ``axis_names``, in 2D also "y" for
+    the vertical and the other of "x" / "r" for the first, or an index); None if it names none."""
+    nd = grid.ndim
+    aliases = {n: i for i, n in enumerate(axis_names(grid))}
+    if nd == 2:
+        aliases.setdefault("y", 1)
+        aliases.setdefault("r" if not grid.axisymmetric else "x", 0)
+    if isinstance(ax, str):
+        return aliases.get(ax)
+    if isinstance(ax, (int, np.integer)) and not isinstance(ax, bool) and 0 <= ax < nd:
+        return int(ax)
+    return None
+
+
 def _field_unit(name: str) -> str:
     base = name.split(".")[0]
     return {"p": "Pa", "p_rgh": "Pa", "p_s": "Pa", "u": "m/s", "speed": "m/s", "alpha": "1", "rho": "kg/m^3",
@@ -540,18 +555,10 @@ def make_probe(spec: Mapping[str, Any], grid, components: list[str],
                           thr, int(mdc))
     if ptype == "extent":
         comp = s.component()
-        names = axis_names(grid)
         ax = spec.get("axis")
-        aliases = {n: i for i, n in enumerate(names)}
-        if nd == 2:
-            aliases.setdefault("y", 1)
-            aliases.setdefault("r" if not grid.axisymmetric else "x", 0)
-        if isinstance(ax, str) and ax in aliases:
-            axis = aliases[ax]
-        elif isinstance(ax, (int, np.integer)) and not isinstance(ax, bool) and 0 <= ax < nd:
-            axis = int(ax)
-        else:
-            raise s.err("axis", f"must be one of {list(names)} (or 0..{nd - 1}), got {ax!r}")
+        axis = axis_index(grid, ax)
+        if axis is None:
+            raise s.err("axis", f"must be one of {list(axis_names(grid))} (or 0..{nd - 1}), got {ax!r}")
         mode = spec.get("mode", "max")
         if mode not in ("max", "min"):
             raise s.err("mode", f"must be 'max' or 'min', got {mode!r}")
