@@ -538,8 +538,8 @@ def open_fill_fraction(grid: Grid, shape, solids, fill: np.ndarray | None = None
 
     Elsewhere both are the fill fraction (open 1, or fill 0 or 1). Which kind a cell is comes
     from ``SAMPLES`` points per cell (``_cell_samples``): none inside both the region and a
-    solid, and fill <= open (to ``FIT_TOL``), is the first. ``fill`` and ``open_frac`` save recomputing them.
-    Exact (as the fill fractions) in every cell of the first kind."""
+    solid, and fill <= open (to ``FIT_TOL``), is the first. Exact (as the fill fractions) in
+    every cell of the first kind. ``fill`` and ``open_frac`` save recomputing them."""
     shape = _coerce(grid, shape)
     shapes = _shapes(grid, solids)
     f = fill_fraction(grid, shape) if fill is None else np.asarray(fill, float)

@@ -195,7 +195,7 @@ class Model:
         self._wall_head = self._wall_half_cell_head()
         self.face_vol = tuple(jnp.asarray(_volume(grid, (d,))) for d in range(grid.ndim))
         self.area = tuple(jnp.asarray(grid.face_area(d)) for d in range(grid.ndim))
-        self._inlet_masks = tuple(self._inlet_mask(i) for i in inlets)
+        self._inlet_masks = tuple(inlet_window(grid, i) for i in inlets)
 
     # --- static masks ------------------------------------------------------------------
     def boundary_face_mask(self, d: int) -> np.ndarray:
@@ -205,9 +205,6 @@ class Model:
             m[st.sl(self.grid.ndim, d, 0)] = 0.0
         m[st.sl(self.grid.ndim, d, -1)] = 0.0
         return m
-
-    def _inlet_mask(self, inlet: Inlet) -> np.ndarray:
-        return inlet_window(self.grid, inlet)
 
     def unknown_mask(self, geom: Geometry) -> tuple:
         """Faces whose velocity the viscous solve determines."""
