@@ -195,6 +195,29 @@ def test_water_at_rest_over_a_30_degree_ramp_cut_cells():
     assert abs(v1[1] - v0[1]) / v0[1] < 1e-12
 
 
+def test_periodic_flow_over_a_cut_cell_bump_conserves_volume():
+    """Water driven along a periodic channel (gravity tilted by 0.5 m/s^2) over an embedded
+    half-disk: each component's volume to round-off and the two seam faces of the periodic axis
+    equal. The seam faces took densities from their own side only (edge-padded means, and in the
+    projection the advected density on the first face but the cell mean on the last), so their
+    velocities drifted apart by 1.8e-7 m/s and the water volume by 6.3e-9 in 0.5 s (0.4 x 0.1 m,
+    64 x 16); the VOF, which takes the first face for both, lost its balance with the projection."""
+    case = make_case(
+        initial={"background": "air", "regions": [{"component": "water", "shape": "below", "level": 0.25}]},
+        solids=[{"shape": "sphere", "center": [0.5, 0.0], "radius": 0.12}],
+        boundaries={"x_lo": {"type": "periodic"}, "x_hi": {"type": "periodic"}, "y_hi": {"type": "open"}},
+        physics={"gravity": [0.5, -9.8]},
+        time={"end": 0.5, "dt_max": 0.01, "dt_init": 1e-3},
+    )
+    model, geom, s, infos = simulate(case)
+    v0 = np.asarray(model.volumes(model.initial_state(build(case)[2].alpha).alpha, geom))
+    v1 = np.asarray(model.volumes(s.alpha, geom))
+    u0 = np.asarray(s.u[0])
+    assert float(np.abs(u0).max()) > 0.05  # it flows
+    assert np.array_equal(u0[0], u0[-1])
+    assert np.all(np.abs(v1 - v0) / v0 < 1e-12), (v1 - v0) / v0
+
+
 def test_inlet_delivers_its_volume():
     """Water enters through part of the left wall at 0.5 m/s for 0.1 s over 0.1 m: 0.005 m^2."""
     case = make_case(

@@ -415,8 +415,9 @@ class Model:
             geom.face_frac[d] * self.area[d]
             * (rho_c[0] * u[d] * dt + jnp.tensordot(rho_c[1:] - rho_c[0], flux[d], axes=1))
             for d in range(g.ndim))
-        u_star, rho_face = advect_momentum(g, self.sides, u, face_density(self.density(s.alpha)), mass_flux,
-                                           self.unknown_mask(geom), self.num.limiter, rho_floor=min(phys.rho))
+        rho_f = face_density(self.density(s.alpha), self.psolve.periodic)
+        u_star, rho_face = advect_momentum(g, self.sides, u, rho_f, mass_flux, self.unknown_mask(geom),
+                                           self.num.limiter, rho_floor=min(phys.rho))
         return alpha, u_star, rho_face
 
     def viscous(self, s: State, u, alpha, u_star, rho_face, geom: Geometry, dt, u_rheo=None, p_rheo=None, tol=None,
@@ -436,11 +437,11 @@ class Model:
         gradp = self.pressure_gradient(s.p)
         vol, vol_frac = self.face_vol, None
         if geom.wall_coef:  # cut cells: the momentum of a face lives in its open volume
-            vol_frac = tuple(st.avg(st.edge_pad(geom.open_frac, d), d) for d in range(g.ndim))
+            vol_frac = tuple(st.face_mean(geom.open_frac, d, self.psolve.periodic[d]) for d in range(g.ndim))
             vol = tuple(v * f for v, f in zip(vol, vol_frac))
         rhs = tuple(rho_face[d] * vol[d] * u_star[d] / dt
                     + vol[d] * (rho_face[d] * phys.gravity[d] - gradp[d]) for d in range(g.ndim))
-        u_fixed = self.fixed_values(u, gradp, face_density(self.density(alpha)), dt)
+        u_fixed = self.fixed_values(u, gradp, face_density(self.density(alpha), self.psolve.periodic), dt)
         # absolute floor: the residual is measured against the momentum and weight it balances,
         # so a fluid at rest (rhs ~ round-off) does not chase round-off
         mask = self.unknown_mask(geom)
@@ -484,8 +485,8 @@ class Model:
         w = (geom.open_frac > 0).astype(eta.dtype)
         out = []
         for d in range(self.grid.ndim):
-            num = st.avg(st.edge_pad(eta * w, d), d)
-            den = st.avg(st.edge_pad(w, d), d)
+            num = st.face_mean(eta * w, d, self.psolve.periodic[d])
+            den = st.face_mean(w, d, self.psolve.periodic[d])
             out.append(geom.wall_coef[d] * num / jnp.maximum(den, 0.5))
         return tuple(out)
 
@@ -533,7 +534,7 @@ class Model:
             for d in range(nd):
                 if d == e:
                     continue
-                p_face = jnp.maximum(st.avg(st.edge_pad(p_layer, d), d), 0.0)
+                p_face = jnp.maximum(st.face_mean(p_layer, d, self.psolve.periodic[d]), 0.0)
                 area = jnp.asarray(_volume(g, (d,)) / g.dx[e])
                 area = area[st.sl(nd, e, slice(0, 1))] if area.shape[e] > 1 else area
                 u_layer = u[d][st.sl(nd, e, slice(0, 1) if side == 0 else slice(-1, None))]
@@ -541,7 +542,7 @@ class Model:
                     speed = jnp.maximum(jnp.abs(u_layer), 1e-300)
                     eta_w = 0.0
                     for c, (mu_c, model) in enumerate(zip(self.phys.mu, models)):
-                        a_c = st.avg(st.edge_pad(frac[c][lay], d), d)
+                        a_c = st.face_mean(frac[c][lay], d, self.psolve.periodic[d])
                         if model is None or getattr(model, "is_newtonian", False):
                             eta_w = eta_w + a_c * mu_c
                             continue
@@ -559,8 +560,10 @@ class Model:
         solve's relative residual (default ``tol``)."""
         g = self.grid
         mask = self.unknown_mask(geom)
-        rho_edge = face_density(self.density(alpha))
+        rho_edge = face_density(self.density(alpha), self.psolve.periodic)
         rho_proj = tuple(jnp.where(mask[d] > 0, rho_face[d], rho_edge[d]) for d in range(g.ndim))
+        # a periodic axis' last face is its first: one density, so one correction, for both
+        rho_proj = tuple(st.sync_faces(r, d) if self.psolve.periodic[d] else r for d, r in enumerate(rho_proj))
         T = face_conductance(g, self.sides, rho_proj, geom.face_frac, dt)
         b = -divergence(g, u_visc, geom.face_frac)
         # floor near round-off of the fluxes themselves: a divergence-free u** needs no iterations
@@ -603,7 +606,7 @@ class Model:
     def initial_velocity(self, s: State, geom: Geometry):
         """The initial velocity with the inlets of t = 0 applied, made divergence-free."""
         u = self.apply_inlets(s.u, s.t)
-        rho_f = face_density(self.density(s.alpha))
+        rho_f = face_density(self.density(s.alpha), self.psolve.periodic)
         T = face_conductance(self.grid, self.sides, rho_f, geom.face_frac, 1.0)
         phi, _ = self.psolve.solve(T, geom.open_frac <= 0.0, -divergence(self.grid, u, geom.face_frac))
         return gradient_update(self.grid, self.sides, u, phi, rho_f, geom.face_frac, 1.0)
@@ -616,7 +619,7 @@ class Model:
         u** = 0 and the viscous step never sees the splitting error of a p = 0 start.
         """
         g = self.grid
-        rho_f = face_density(self.density(s.alpha))
+        rho_f = face_density(self.density(s.alpha), self.psolve.periodic)
         ug = []
         for d in range(g.ndim):
             m = np.asarray(self.boundary_face_mask(d))

@@ -67,10 +67,10 @@ def _local_range(q, periodic):
     return lo, hi
 
 
-def face_density(rho):
-    """Arithmetic mean of the two cells beside each face (the adjacent cell on the boundary)."""
-    # the average of the edge-padded field puts the boundary cell's value on the boundary face
-    return tuple(st.avg(st.edge_pad(rho, d), d) for d in range(rho.ndim))
+def face_density(rho, periodic: tuple = ()):
+    """Arithmetic mean of the two cells beside each face (the adjacent cell on the boundary;
+    on a periodic axis both seam faces get the mean of the last and the first cell)."""
+    return tuple(st.face_mean(rho, d, bool(periodic and periodic[d])) for d in range(rho.ndim))
 
 
 def advect_momentum(grid: Grid, sides: Sides, u: tuple, rho_face: tuple, mass_flux: tuple,

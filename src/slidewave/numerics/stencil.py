@@ -61,6 +61,13 @@ def wrap_pad(x, axis: int):
     return ghost_pad(x, axis, None, None)
 
 
+def face_mean(x, axis: int, periodic: bool = False):
+    """Mean of the two cells beside each face along ``axis`` (cell field -> faces): the end
+    cell's value on the domain's end faces, or on a periodic axis the mean of the last and the
+    first cell on both seam faces (which are one face)."""
+    return avg(wrap_pad(x, axis) if periodic else edge_pad(x, axis), axis)
+
+
 def sync_faces(x, axis: int):
     """Periodic face arrays: the last face is the first one again."""
     n = x.ndim
