@@ -748,6 +748,14 @@ def grid(name, runs, label, h0):
     sec.claims.append(Claim("front where the deposit is >= h thick, change between the two finest grids, by h", ", ".join(
         f"{1000 * h:g} mm {pct(rel(front_at_thickness(prof[-2], h), front_at_thickness(prof[-1], h)))}" for h in FRONT_HS),
         "report (how thick must the deposit be for its front to converge?)", None))
+    half = [k for k, r in enumerate(runs[:-1]) if [2 * n for n in r.s["cells"]] == runs[-1].s["cells"]]
+    if half:  # the finest grid against one at half its resolution (C4: the thesis grid 288x112)
+        k = half[0]
+        sec.claims.append(Claim(f"runout and {mm} front change from {runs[k].s['cells'][0]}x{runs[k].s['cells'][1]} "
+                                f"to twice its resolution, {runs[-1].s['cells'][0]}x{runs[-1].s['cells'][1]}",
+                                f"{pct(rel(runs[k].probe['runout'], runs[-1].probe['runout']))} / "
+                                f"{pct(rel(fronts[k], fronts[-1]))}",
+                                "report (a refinement by 2, where the steps before were 1.33-1.5)", None))
     toes = [toe_film(r, p, fr) for r, p, fr in zip(runs[-2:], prof[-2:], fronts[-2:])]
     dz = [r.case.grid().dx[1] for r in runs[-2:]]
     if not np.isnan(toes).any():
@@ -762,15 +770,7 @@ def grid(name, runs, label, h0):
 
 def grid_c4():
     runs = [c4_run(c) for c in G("grid_c4") + G("grid_c4_finer") + G("grid_c4_finest")]
-    sec = grid("grid_c4", runs, "C4 Balmforth & Kerswell (Fig. II.17)", 0.1)
-    pair = [r for r in runs if r.s["cells"] in ([288, 112], [576, 224])]
-    if len(pair) == 2:  # the full mode: the thesis grid against twice its resolution
-        a, b = (profile(r) for r in pair)
-        sec.claims.append(Claim("runout and 5 mm front change from the thesis grid 288x112 to twice its resolution, 576x224",
-                                f"{pct(rel(pair[0].probe['runout'], pair[1].probe['runout']))} / "
-                                f"{pct(rel(front_at_thickness(a, FRONT_H), front_at_thickness(b, FRONT_H)))}",
-                                "report (a refinement by 2, where the steps before were 1.33-1.5)", None))
-    return sec
+    return grid("grid_c4", runs, "C4 Balmforth & Kerswell (Fig. II.17)", 0.1)
 
 
 def grid_a05():
