@@ -179,6 +179,13 @@ def test_cells_not_divisible_by_4():
     (["boundaries.y_lo={type='no_slip', mu_wall=0.3, wall_law='viscous'}"], "boundaries.y_lo.wall_law",
      "'coulomb' or 'face_viscosity'"),
     (["output.every=1e-9"], "output.every", "field outputs over time.end"),
+    (["boundaries.y_lo={type='no_slip', velocity=[1.0, 0.5]}"], "boundaries.y_lo.velocity",
+     "a wall cannot move through itself"),
+    (["boundaries.y_lo={type='no_slip', velocity=[1.0]}"], "boundaries.y_lo.velocity", "needs 2 entries"),
+    (["boundaries.y_lo={type='no_slip', mu_wall=0.3, velocity=[1.0, 0.0]}"], "boundaries.y_lo.velocity",
+     "a friction wall (mu_wall) cannot also move"),
+    (["boundaries.x_lo={type='inlet', component='water', velocity=0.5, tangential_velocity=[0.1, 0.2]}"],
+     "boundaries.x_lo.tangential_velocity", "needs 1 entries, one per tangential axis (y)"),
 ])
 def test_other_rules(overrides, field, part):
     msg = error_of(overrides=overrides)

@@ -75,6 +75,17 @@ def has_coulomb_wall(case) -> bool:
     return any((b.wall_law or "coulomb") == "coulomb" for _, _, _, b in _friction_walls(case))
 
 
+def _moving_walls(case) -> tuple:
+    """(axis, 0/1 for lo/hi, velocity per axis in m/s) of the no-slip walls given a velocity."""
+    out = []
+    for d in range(case.ndim):
+        for k, end in enumerate(("lo", "hi")):
+            b = case.boundary(f"{SIDE_NAMES[d]}_{end}")
+            if b is not None and b.type == "no_slip" and b.velocity is not None:
+                out.append((d, k, tuple(float(v) for v in b.velocity)))
+    return tuple(out)
+
+
 def _inlets(case, components) -> tuple[Inlet, ...]:
     out = []
     for d in range(case.ndim):
@@ -86,7 +97,8 @@ def _inlets(case, components) -> tuple[Inlet, ...]:
             out.append(Inlet(axis=d, side=k, component=components.index(b.component) - 1,
                              speed=float(b.velocity), t_start=float(b.t_start),
                              t_end=float(b.t_end) if b.t_end is not None else math.inf,
-                             range=tuple(b.range) if b.range is not None else None, tangent=tang[0]))
+                             range=tuple(b.range) if b.range is not None else None, tangent=tang[0],
+                             tangential=tuple(float(v) for v in b.tangential_velocity or ())))
     return tuple(out)
 
 
@@ -283,7 +295,7 @@ def build(case):
                    preconditioner=case.solver.preconditioner, viscosity_passes=t.viscosity_passes,
                    predictor_tol=case.solver.predictor_tol, predicted_gradient=t.predicted_pressure_gradient)
     frictions = tuple((d, k, float(b.mu_wall), b.wall_law or "coulomb") for d, k, _, b in _friction_walls(case))
-    model = Model(grid, _sides(case), phys, num, _inlets(case, components), frictions)
+    model = Model(grid, _sides(case), phys, num, _inlets(case, components), frictions, _moving_walls(case))
     geom = build_geometry(case, grid)
     fills = region_fills(case, grid)
     check_open_volume(case, geom, fills)
@@ -364,7 +376,7 @@ def make_field_fn(model: Model, components):
         # no component inside a solid: the background's 1 - sum would put it there (air in a ramp)
         a = model.full_fractions(s.alpha) * (geom.open_frac > 0)[None]
         rho = model.density(s.alpha)
-        L = velocity_gradient(g, model.sides, s.u)
+        L = velocity_gradient(g, model.sides, s.u, model.wall_velocity(s.t))
         eta = model.viscosity(s.alpha, s.u, s.p, D=0.5 * (L + jnp.swapaxes(L, -1, -2)))
         out = {f"alpha.{c}": a[k] for k, c in enumerate(components)}
         out.update(p=s.p, u=cell_velocity(g, s.u), rho=rho, nu=eta / rho, D_norm=strain_rate_norm(L))

@@ -57,13 +57,14 @@ class RunAnalysis:
         vol = jnp.asarray(g.cell_volume) * geom.open_frac * g.full_volume_factor
 
         def fields(s):
-            L = velocity_gradient(g, model.sides, s.u)
+            wall = model.wall_velocity(s.t)
+            L = velocity_gradient(g, model.sides, s.u, wall)
             D = 0.5 * (L + jnp.swapaxes(L, -1, -2))
             a = model.full_fractions(s.alpha)[k_slide]
             mu = rheo.mu(D, model.effective_pressure(s.p)) if hasattr(rheo, "mu") else 0.0
             eta = model.viscosity(s.alpha, s.u, s.p, D=D)
             f = granular_fields(D, eta, a, mu)
-            Ls = slide_velocity_gradient(g, model.sides, s.u, a)
+            Ls = slide_velocity_gradient(g, model.sides, s.u, a, wall=wall)
             f["lode_angle_slide"] = granular_fields(0.5 * (Ls + jnp.swapaxes(Ls, -1, -2)), eta, a, mu)["lode_angle"]
             return f, a
 

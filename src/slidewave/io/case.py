@@ -465,11 +465,16 @@ class NoSlip(_Model):
         None, description="how mu_wall acts: coulomb (default; shear stress = mu_wall x pressure) or face_viscosity "
                           "(the thesis' finite-volume form: the wall face's viscosity from mu_wall, truncated to the "
                           "material's [nu_min, nu_max]); needs mu_wall")
+    velocity: Vec | None = Field(None, description="the wall's own velocity, one number per axis, its normal "
+                                                   "component 0 (m/s): a moving wall (a lid, a belt); omitted: at rest")
 
     @model_validator(mode="after")
     def _check(self):
         if self.wall_law is not None and self.mu_wall is None:
             raise _invalid("wall_law needs mu_wall", self.wall_law, "set mu_wall too, or leave wall_law out", "wall_law")
+        if self.velocity is not None and self.mu_wall is not None:
+            raise _invalid("a friction wall (mu_wall) cannot also move", list(self.velocity),
+                           "leave velocity out, or mu_wall", "velocity")
         return self
 
 
@@ -502,6 +507,10 @@ class Inlet(_Model):
     t_start: float = Field(0.0, ge=0, description="opening time >= 0 (s)")
     t_end: float | None = Field(None, description="closing time > t_start (s); omitted: open until the end")
     range: Pair | None = Field(None, description="[lo, hi] along the side's first tangential axis (m)")
+    tangential_velocity: Vec | None = Field(
+        None, description="velocity along the side's tangential axes while open, one number per tangential axis in "
+                          "axis order (m/s): the inflow enters obliquely (a slide entering down a slope); omitted: "
+                          "normal to the side")
 
     @model_validator(mode="after")
     def _check(self):
@@ -851,6 +860,18 @@ class Case(_Model):
                     if b.range[0] < lo or b.range[1] > hi:
                         raise _invalid("range leaves the side", list(b.range),
                                        f"within [{lo:g}, {hi:g}] along axis {d}", f"{path}.range")
+                if b.tangential_velocity is not None:
+                    names = ["xyz"[k] for k in range(n) if k != _side_axis(side)]
+                    if len(b.tangential_velocity) != n - 1:
+                        raise _invalid(f"needs {n - 1} entries, one per tangential axis ({', '.join(names)})",
+                                       list(b.tangential_velocity), f"{n - 1} numbers (m/s)",
+                                       f"{path}.tangential_velocity")
+            if b.type == "no_slip" and b.velocity is not None:
+                _need_len(b.velocity, n, f"{path}.velocity")
+                a = _side_axis(side)
+                if b.velocity[a] != 0.0:
+                    raise _invalid("a wall cannot move through itself: its normal component must be 0",
+                                   list(b.velocity), f"entry {a} (axis {'xyz'[a]}) = 0", f"{path}.velocity")
 
         ph = self.physics
         if ph.effective_pressure == "total_minus_hydrostatic":

@@ -91,6 +91,9 @@ class Inlet:
     t_end: float
     range: tuple[float, float] | None = None  # along the side's first tangential axis
     tangent: int = 0
+    # velocity along the side's tangential axes (increasing axis order) while open, m/s: () = none,
+    # the inflow is normal to the side
+    tangential: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -185,9 +188,10 @@ class Model:
     """Static set-up of a two-component run; ``step`` is a pure jittable function."""
 
     def __init__(self, grid: Grid, sides: Sides, physics: Physics, numerics: Numerics,
-                 inlets: tuple[Inlet, ...] = (), frictions: tuple = ()):
+                 inlets: tuple[Inlet, ...] = (), frictions: tuple = (), moving_walls: tuple = ()):
         self.grid, self.sides, self.phys, self.num = grid, sides, physics, numerics
         self.inlets = inlets
+        self.moving_walls = tuple(moving_walls)  # (axis, side 0/1, velocity per axis in m/s) of no-slip walls
         self.frictions = tuple(frictions)  # (axis, side 0/1, mu_wall, law) of "friction" walls
         self.open_total = physics.open_total_pressure or tuple((True, True) for _ in range(grid.ndim))
         self.ncomp = len(physics.rho)
@@ -229,7 +233,7 @@ class Model:
         rho = jnp.asarray(self.phys.rho)
         return rho[0] + jnp.tensordot(rho[1:] - rho[0], alpha, axes=1)
 
-    def viscosity(self, alpha, u=None, p=None, D=None):
+    def viscosity(self, alpha, u=None, p=None, D=None, wall=None):
         """Mixture dynamic viscosity eta = sum_i alpha_i eta_i (Pa s), I.37.
 
         Newtonian components contribute their constant mu; granular ones (``viscosity_models``)
@@ -237,7 +241,8 @@ class Model:
         effective pressure p_s of ``effective_pressure``, truncated to [nu_min, nu_max].
         The step evaluates it at a predictor step's end velocity and pressure
         (``viscosity_passes`` >= 1, the default) or at its start (0: lagged); the stress is implicit.
-        ``D``: the strain rate of ``u`` at cells (..., 3, 3) if the caller has it already.
+        ``D``: the strain rate of ``u`` at cells (..., 3, 3) if the caller has it already;
+        ``wall``: the sides' tangential velocities for it (``wall_velocity``).
         """
         a = jnp.clip(self.full_fractions(alpha), 0.0, 1.0)
         models = self.phys.viscosity_models or (None,) * self.ncomp
@@ -248,7 +253,7 @@ class Model:
                 eta = eta + a[k] * mu_k
                 continue
             if D is None:
-                L = velocity_gradient(self.grid, self.sides, u)
+                L = velocity_gradient(self.grid, self.sides, u, wall)
                 D = 0.5 * (L + jnp.swapaxes(L, -1, -2))
             rho_k = self.phys.rho[k]
             # MC / MN take the Lode angle of the filtered strain rate (physics.lode_strain_rate)
@@ -299,6 +304,33 @@ class Model:
             val = jnp.where(on, sign * inlet.speed * jnp.asarray(m), 0.0)  # closed: a wall again
             u[d] = u[d].at[st.sl(self.grid.ndim, d, idx)].set(jnp.where(jnp.asarray(m) > 0, val, layer))
         return tuple(u)
+
+    def wall_velocity(self, t):
+        """Tangential velocities on the domain sides at time t (``boundary.wall_pair``): moving
+        no-slip walls, and inlets with a tangential velocity while they are open (over their
+        window; shut, a wall at rest). None when every side is at rest, so such runs keep the
+        program they had before moving walls existed."""
+        if not self.moving_walls and not any(i.tangential for i in self.inlets):
+            return None
+        nd = self.grid.ndim
+        wall = [[[None, None] for _ in range(nd)] for _ in range(nd)]
+        for e, k, vel in self.moving_walls:
+            for d in range(nd):
+                if d != e and vel[d] != 0.0:
+                    wall[d][e][k] = jnp.asarray(vel[d])
+        for inlet, m in zip(self.inlets, self._inlet_masks):
+            if not inlet.tangential:
+                continue
+            e = inlet.axis
+            on = (t >= inlet.t_start) & (t < inlet.t_end)
+            tang = [a for a in range(nd) if a != e]
+            for j, d in enumerate(tang):
+                # the window's open fraction at the nodes along d, where u_d lives
+                a = tang.index(d)
+                m_nodes = st.avg(st.edge_pad(jnp.asarray(m), a), a)
+                val = jnp.where(on, inlet.tangential[j] * m_nodes, 0.0)
+                wall[d][e][inlet.side] = jnp.expand_dims(val, e)
+        return tuple(tuple(tuple(p) for p in row) for row in wall)
 
     def inflow_fractions(self, t):
         """Per axis (lo, hi): fraction of each advected component entering through the side."""
@@ -353,9 +385,11 @@ class Model:
         # s.u is divergence-free with the inlets as they are at s.t (set by the last projection),
         # which the VOF step needs: its volume compensation assumes div u = 0
         u = s.u
-        alpha, u_star, rho_face = self.advect(s, u, geom, dt)
+        alpha, u_star, rho_face = self.advect(s, u, geom, dt, self.wall_velocity(s.t))
         u_in = self.apply_inlets(u, t_new)
-        u_rheo, p_rheo, u_pred, p_pred_it, v_pred_it = self.predict(s, u_in, alpha, u_star, rho_face, geom, dt)
+        wall = self.wall_velocity(t_new)
+        u_rheo, p_rheo, u_pred, p_pred_it, v_pred_it = self.predict(s, u_in, alpha, u_star, rho_face, geom, dt,
+                                                                    wall)
         # predicted_gradient: the final solve's momentum takes the predicted pressure's gradient
         # too, and the projection corrects from that pressure (one base for p and its increment:
         # an increment on the old pressure with the new gradient ran C4 48x20 out 5 % short).
@@ -364,7 +398,7 @@ class Model:
         # 0.3556 / 0.3552 m without, 0.3569 m with it at CFL 0.5; see Numerics.predicted_gradient
         s_fin = self.pressure_base(s, p_rheo)
         u_visc, eta, vinfo, pre = self.viscous(s_fin, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
-                                               x0=u_pred)
+                                               x0=u_pred, wall=wall)
         v_pred_it = v_pred_it + pre
         u_new, p_new, pinfo = self.project(s_fin, alpha, u_visc, rho_face, geom, dt)
 
@@ -378,7 +412,7 @@ class Model:
                         p_pred_it, v_pred_it)
         return State(t_new, s.step + 1, dt_target, u_new, p_new, alpha), info
 
-    def predict(self, s: State, u_in, alpha, u_star, rho_face, geom: Geometry, dt):
+    def predict(self, s: State, u_in, alpha, u_star, rho_face, geom: Geometry, dt, wall=None):
         """The ``viscosity_passes`` predictor steps (none for Newtonian cases or 0 passes).
 
         Each takes the step with the viscosity and wall friction of the last estimate (first: the
@@ -396,7 +430,7 @@ class Model:
             # doubling step-to-step pressure noise (not measured)
             s_k = self.pressure_base(s, p_rheo)
             u_pred, _, pv, pre = self.viscous(s_k, u_in, alpha, u_star, rho_face, geom, dt, u_rheo, p_rheo,
-                                              tol=self.num.predictor_tol, x0=u_pred)
+                                              tol=self.num.predictor_tol, x0=u_pred, wall=wall)
             u_rheo, p_rheo, pp = self.project(s_k, alpha, u_pred, rho_face, geom, dt, tol=self.num.predictor_tol)
             v_it, p_it = v_it + pv.iterations + pre, p_it + pp.iterations
         return u_rheo, p_rheo, u_pred, p_it, v_it
@@ -406,8 +440,9 @@ class Model:
         the predicted pressure with ``predicted_gradient``, else the step's start."""
         return s._replace(p=p_rheo) if self.num.predicted_gradient else s
 
-    def advect(self, s: State, u, geom: Geometry, dt):
-        """Geometric VOF transport, then momentum with the same mass fluxes.
+    def advect(self, s: State, u, geom: Geometry, dt, wall=None):
+        """Geometric VOF transport, then momentum with the same mass fluxes; ``wall``: the
+        sides' tangential velocities at the step's start (``wall_velocity``).
 
         Returns (alpha_new, u_star, rho_face): the advected velocity and the staggered density
         transported with it (kg/m^3).
@@ -428,23 +463,24 @@ class Model:
             for d in range(g.ndim))
         rho_f = face_density(self.density(s.alpha), self.psolve.periodic)
         u_star, rho_face = advect_momentum(g, self.sides, u, rho_f, mass_flux, self.unknown_mask(geom),
-                                           self.num.limiter, rho_floor=min(phys.rho))
+                                           self.num.limiter, rho_floor=min(phys.rho), wall=wall)
         return alpha, u_star, rho_face
 
     def viscous(self, s: State, u, alpha, u_star, rho_face, geom: Geometry, dt, u_rheo=None, p_rheo=None, tol=None,
-                x0=None):
+                x0=None, wall=None):
         """Backward-Euler viscous stress with gravity and the gradient of ``s.p`` (coupled, SPD).
 
         ``u_rheo``, ``p_rheo``: the velocity and pressure the viscosity and the wall friction are
         evaluated at (default ``u`` and ``s.p``, the step's start); ``tol``: the solve's relative
-        residual (default ``viscous_tol``); ``x0``: the first guess (default ``u_star``).
+        residual (default ``viscous_tol``); ``x0``: the first guess (default ``u_star``); ``wall``:
+        the sides' tangential velocities at the step's end (``wall_velocity``).
 
         Returns (u, eta, info of the last solve, CG iterations of a friction Picard pass' first
         solve: 0 without one)."""
         g, phys = self.grid, self.phys
         u_rheo = u if u_rheo is None else u_rheo
         p_rheo = s.p if p_rheo is None else p_rheo
-        eta = self.viscosity(alpha, u_rheo, p_rheo)
+        eta = self.viscosity(alpha, u_rheo, p_rheo, wall=wall)
         gradp = self.pressure_gradient(s.p, s.u)
         vol, vol_frac = self.face_vol, None
         if geom.has_solids:  # cut cells: the momentum of a face lives in its open volume
@@ -480,14 +516,14 @@ class Model:
             tol = max(self.num.viscous_tol, tol)
         u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_star if x0 is None else x0,
                                           atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac,
-                                          shear_inv=geom.shear_inv, tol=tol)
+                                          shear_inv=geom.shear_inv, tol=tol, wall=wall)
         pre = jnp.asarray(0)
         if picard:  # one Picard pass: friction from the new sliding speed (O(dt^2) lag)
             pre = vinfo.iterations
             drag = _add_drag(self.wall_drag(u_visc, p_rheo, alpha, eta), embedded)
             u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_visc,
                                               atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac,
-                                              shear_inv=geom.shear_inv)
+                                              shear_inv=geom.shear_inv, wall=wall)
         return u_visc, eta, vinfo, pre
 
     def embedded_wall_drag(self, eta, geom: Geometry):

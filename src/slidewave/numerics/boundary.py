@@ -22,6 +22,13 @@ def tangential_sign(kind: str):
     return -1.0 if kind in ("no_slip", "inlet") else 1.0
 
 
+def wall_pair(wall, d: int, e: int):
+    """(lo, hi) tangential velocity u_d (m/s) on the two sides of axis e, from ``wall``: None (every
+    side at rest) or a per-component tuple of per-axis entries, each None or (lo, hi) with None or
+    a value broadcastable to one layer of u_d across axis e."""
+    return None if wall is None else wall[d][e]
+
+
 def periodic_axes(sides: "Sides") -> tuple[bool, ...]:
     return tuple(lo == "periodic" for lo, _ in sides)
 

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 
 from ..grid.mac import Grid
 from . import stencil as st
-from .boundary import Sides, tangential_sign
+from .boundary import Sides, tangential_sign, wall_pair
 
 
 def cell_velocity(grid: Grid, u: tuple):
@@ -17,8 +17,9 @@ def cell_velocity(grid: Grid, u: tuple):
     return jnp.stack([st.avg(u[d], d) for d in range(grid.ndim)])
 
 
-def velocity_gradient(grid: Grid, sides: Sides, u: tuple):
-    """(*shape, 3, 3) velocity gradient at cell centres (1/s)."""
+def velocity_gradient(grid: Grid, sides: Sides, u: tuple, wall=None):
+    """(*shape, 3, 3) velocity gradient at cell centres (1/s); ``wall``: the tangential
+    velocities of moving walls and oblique inlets (``boundary.wall_pair``; None: at rest)."""
     nd = grid.ndim
     L = [[jnp.zeros(grid.shape) for _ in range(3)] for _ in range(3)]
     for d in range(nd):
@@ -27,7 +28,7 @@ def velocity_gradient(grid: Grid, sides: Sides, u: tuple):
             if e == d:
                 continue
             s = (tangential_sign(sides[e][0]), tangential_sign(sides[e][1]))
-            g = st.diff(st.ghost_pad(u[d], e, *s), e) / grid.dx[e]  # on (d, e) edges
+            g = st.diff(st.ghost_pad(u[d], e, *s, wall_pair(wall, d, e)), e) / grid.dx[e]  # on (d, e) edges
             L[d][e] = st.avg(st.avg(g, d), e)
     if grid.axisymmetric:
         r = jnp.asarray(grid.centers(0)).reshape(-1, 1)
@@ -35,7 +36,7 @@ def velocity_gradient(grid: Grid, sides: Sides, u: tuple):
     return jnp.stack([jnp.stack(row, axis=-1) for row in L], axis=-2)
 
 
-def slide_velocity_gradient(grid: Grid, sides: Sides, u: tuple, alpha, threshold: float = 0.5):
+def slide_velocity_gradient(grid: Grid, sides: Sides, u: tuple, alpha, threshold: float = 0.5, wall=None):
     """(*shape, 3, 3) velocity gradient of one component (the slide) at cell centres (1/s).
 
     As ``velocity_gradient``, except that a cell's cross derivatives du_d/dx_e average only
@@ -51,14 +52,14 @@ def slide_velocity_gradient(grid: Grid, sides: Sides, u: tuple, alpha, threshold
     taken from it cost more steps and left sand cells floating (tried and taken out, 2026-12-18).
     """
     nd = grid.ndim
-    L = velocity_gradient(grid, sides, u)
+    L = velocity_gradient(grid, sides, u, wall)
     alpha = jnp.asarray(alpha)
     for d in range(nd):
         for e in range(nd):
             if e == d:
                 continue
             s = (tangential_sign(sides[e][0]), tangential_sign(sides[e][1]))
-            g = st.diff(st.ghost_pad(u[d], e, *s), e) / grid.dx[e]  # on (d, e) edges
+            g = st.diff(st.ghost_pad(u[d], e, *s, wall_pair(wall, d, e)), e) / grid.dx[e]  # on (d, e) edges
             a_edge = st.avg(st.avg(_pad_cells(_pad_cells(alpha, d, sides), e, sides), d), e)
             w = (a_edge > threshold).astype(g.dtype)
             num = st.avg(st.avg(w * g, d), e)

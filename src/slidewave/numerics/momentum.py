@@ -19,7 +19,7 @@ import numpy as np
 
 from ..grid.mac import Grid
 from . import stencil as st
-from .boundary import Sides, periodic_axes, tangential_sign
+from .boundary import Sides, periodic_axes, tangential_sign, wall_pair
 from .viscous import _volume
 
 
@@ -52,8 +52,11 @@ def _face_value(q, axis: int, flux, limiter: str, periodic_faces: bool = False):
     return jnp.where(flux > 0, up, dn)
 
 
-def _local_range(q, periodic):
-    """Min and max of q over each point and its 2*ndim neighbours (replicated at the ends)."""
+def _local_range(q, periodic, outer=None):
+    """Min and max of q over each point and its 2*ndim neighbours (replicated at the ends).
+
+    ``outer``: per axis None or (lo, hi), each None or the value beyond that end instead of the
+    replicated one (a moving wall's or an oblique inlet's velocity, which inflow brings in)."""
     lo, hi = q, q
     n = q.ndim
     for a in range(n):
@@ -61,6 +64,9 @@ def _local_range(q, periodic):
             ext = jnp.concatenate([q[st.sl(n, a, slice(-2, -1))], q, q[st.sl(n, a, slice(1, 2))]], axis=a)
         else:
             ext = st.edge_pad(q, a)
+            for k, end in ((0, slice(0, 1)), (1, slice(-1, None))):
+                if outer is not None and outer[a] is not None and outer[a][k] is not None:
+                    ext = ext.at[st.sl(n, a, end)].set(jnp.broadcast_to(outer[a][k], ext[st.sl(n, a, end)].shape))
         for sh in (slice(0, -2), slice(2, None)):
             nb = ext[st.sl(n, a, sh)]
             lo, hi = jnp.minimum(lo, nb), jnp.maximum(hi, nb)
@@ -74,12 +80,17 @@ def face_density(rho, periodic: tuple = ()):
 
 
 def advect_momentum(grid: Grid, sides: Sides, u: tuple, rho_face: tuple, mass_flux: tuple,
-                    mask: tuple, limiter: str = "van_leer", rho_floor: float = 0.0):
+                    mask: tuple, limiter: str = "van_leer", rho_floor: float = 0.0, wall=None):
     """One explicit step of momentum transport.
 
     u, rho_face, mask: per axis on faces; mass_flux: per axis, mass crossing each face during
-    the step (kg, per radian if axisymmetric). Returns (u_star, rho_star) on faces; fixed faces
-    (mask 0) keep their velocity and density.
+    the step (kg, per radian if axisymmetric); ``wall``: tangential velocities on the domain
+    sides (``boundary.wall_pair``; None: at rest). Returns (u_star, rho_star) on faces; fixed
+    faces (mask 0) keep their velocity and density.
+
+    On no-slip sides and inlets the tangential velocity carried across the side is the wall's
+    own (0 or the inlet's tangential velocity), not an upwind value: only an inlet has a mass
+    flux there, and its inflow brings exactly the velocity the inlet prescribes.
     """
     nd = grid.ndim
     signs = tuple((tangential_sign(a), tangential_sign(b)) for a, b in sides)
@@ -102,8 +113,13 @@ def advect_momentum(grid: Grid, sides: Sides, u: tuple, rho_face: tuple, mass_fl
                 mass = mass - st.diff(pad(F, d), d)
             else:
                 F = st.avg(pad(mass_flux[e], d), d)  # on (d, e) edges
-                line = st.ghost_pad(u[d], e, *signs[e])
+                wp = wall_pair(wall, d, e)
+                line = st.ghost_pad(u[d], e, *signs[e], wp)
                 q = _face_value(line, e, F, limiter)
+                for k, end in ((0, slice(0, 1)), (1, slice(-1, None))):
+                    if signs[e][k] == -1.0:  # on the wall: the wall's velocity
+                        g = 0.0 if wp is None or wp[k] is None else wp[k]
+                        q = q.at[st.sl(nd, e, end)].set(jnp.broadcast_to(g, q[st.sl(nd, e, end)].shape))
                 mom = mom - st.diff(F * q, e)
                 mass = mass - st.diff(F, e)
         mass = jnp.maximum(mass, rho_floor * V)
@@ -112,7 +128,7 @@ def advect_momentum(grid: Grid, sides: Sides, u: tuple, rho_face: tuple, mass_fl
         # transport cannot create new extrema; where the interpolated staggered mass fluxes
         # empty a control volume faster than its momentum (thin films, corners), clip to the
         # local range of the old velocity instead of letting mom/mass spike
-        lo_b, hi_b = _local_range(u[d], periodic)
+        lo_b, hi_b = _local_range(u[d], periodic, None if wall is None else wall[d])
         ud = jnp.clip(ud, lo_b, hi_b)
         rd = jnp.where(ok, mass / V, rho_face[d])
         if periodic[d]:

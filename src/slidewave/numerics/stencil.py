@@ -25,17 +25,26 @@ def diff(x, axis: int):
     return x[sl(n, axis, slice(1, None))] - x[sl(n, axis, slice(None, -1))]
 
 
-def ghost_pad(x, axis: int, s_lo, s_hi):
+def ghost_pad(x, axis: int, s_lo, s_hi, wall=None):
     """Append one ghost layer at each end along ``axis``: ghost = sign * adjacent value.
 
     A sign of None means periodic: the ghost is the value from the other end.
+    ``wall``: optional (lo, hi) values on the two ends (None: 0), each broadcastable to one
+    layer; the ghost is then sign * adjacent + 2 * value, so with sign -1 the mean of ghost and
+    adjacent value, the value on the wall, is the given one (a moving wall, an oblique inlet).
     """
     n = x.ndim
     first = x[sl(n, axis, slice(0, 1))]
     last = x[sl(n, axis, slice(-1, None))]
     if s_lo is None:
         return jnp.concatenate([last, x, first], axis=axis)
-    return jnp.concatenate([s_lo * first, x, s_hi * last], axis=axis)
+    lo, hi = s_lo * first, s_hi * last
+    if wall is not None:
+        if wall[0] is not None:
+            lo = lo + 2.0 * wall[0]
+        if wall[1] is not None:
+            hi = hi + 2.0 * wall[1]
+    return jnp.concatenate([lo, x, hi], axis=axis)
 
 
 def ghost_pad_t(z, axis: int, s_lo, s_hi):

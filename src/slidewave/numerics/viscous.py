@@ -10,7 +10,9 @@ edges (shear strains), and A u = M u + grad Phi / 2 ... = M u + B^T K B u.
 - shear strains D_de = (du_d/dx_e + du_e/dx_d)/2 on the edges, K = 4 eta_e V_e with eta_e the
   harmonic mean of the cells touching the edge (in granular runs "layered", see _edge_eta) and
   V_e the dual (edge) volume, halved on walls;
-- walls through ghost values (no-slip: ghost = -u, free-slip / open / axis: ghost = +u);
+- walls through ghost values (no-slip: ghost = -u, free-slip / open / axis: ghost = +u); a moving
+  wall or an oblique inlet (tangential velocity U_w) has ghost = 2 U_w - u, whose affine part
+  goes to the right-hand side (``solve``'s ``wall``), so the operator stays the same SPD matrix;
 - fixed faces (walls, inlets, open-boundary normals, solid faces) are removed by a mask.
 
 Multigrid (NUMERICS-NOTES, robust at a 1e8 viscosity contrast): coarse eta and rho by
@@ -28,7 +30,7 @@ import numpy as np
 
 from ..grid.mac import Grid
 from . import stencil as st
-from .boundary import Sides, periodic_axes, tangential_sign
+from .boundary import Sides, periodic_axes, tangential_sign, wall_pair
 from .krylov import pcg
 from .multigrid import MGOps, preconditioner
 
@@ -73,15 +75,17 @@ class ViscousOperator:
         set centroid distances (``VLevel.shear_inv``)."""
         return c.shear_inv[k] if c.shear_inv else (c.inv_h[e], c.inv_h[d])
 
-    def strain(self, c: VLevel, u):
+    def strain(self, c: VLevel, u, wall=None):
+        """Strain rates (normal, hoop, shear) of u; ``wall`` (see ``wall_pair``): the tangential
+        velocities on the domain sides, the affine part of the wall ghosts (None: at rest)."""
         nd = self.ndim
         normal = tuple(st.diff(u[d], d) * c.inv_h[d] for d in range(nd))
         hoop = st.avg(u[0], 0) if self.axisym else None
         shear = []
         for k, (d, e) in enumerate(_pairs(nd)):
             a_de, a_ed = self._shear_scales(c, k, d, e)
-            gde = st.diff(st.ghost_pad(u[d], e, *self.signs[e]), e) * a_de
-            ged = st.diff(st.ghost_pad(u[e], d, *self.signs[d]), d) * a_ed
+            gde = st.diff(st.ghost_pad(u[d], e, *self.signs[e], wall_pair(wall, d, e)), e) * a_de
+            ged = st.diff(st.ghost_pad(u[e], d, *self.signs[d], wall_pair(wall, e, d)), d) * a_ed
             shear.append(0.5 * (gde + ged))
         return normal, hoop, tuple(shear)
 
@@ -97,8 +101,8 @@ class ViscousOperator:
             out[e] = out[e] + st.ghost_pad_t(st.diff_t(s * a_ed, d), d, *self.signs[d])
         return out
 
-    def apply_raw(self, c: VLevel, u):
-        normal, hoop, shear = self.strain(c, u)
+    def apply_raw(self, c: VLevel, u, wall=None):
+        normal, hoop, shear = self.strain(c, u, wall)
         normal = tuple(c.Kc * n for n in normal)
         hoop = c.Kh * hoop if self.axisym else None
         shear = tuple(k * s for k, s in zip(c.Ke, shear))
@@ -375,11 +379,13 @@ class ViscousSolver:
         return dt * lap * jnp.max(jnp.asarray([jnp.max(e / r) for e, r in zip(eta_f, rho_face)]))
 
     def solve(self, rho_face: tuple, eta, dt, mask: tuple, rhs: tuple, u_fixed: tuple, x0: tuple, atol=0.0,
-              drag=None, vol_frac=None, shear_inv: tuple = (), tol=None):
+              drag=None, vol_frac=None, shear_inv: tuple = (), tol=None, wall=None):
         """Solve A u = rhs on the unknown faces, u = u_fixed on the fixed ones.
 
         rhs is the integrated right-hand side (N: rho V u*/dt + body forces V); ``tol`` (relative
-        residual) overrides the solver's own for this solve. Returns (u, SolveInfo).
+        residual) overrides the solver's own for this solve; ``wall``: tangential velocities on
+        the domain sides (``wall_pair``), whose shear goes to the right-hand side like the fixed
+        faces' values. Returns (u, SolveInfo).
         """
         tol = self.tol if tol is None else tol
         op = self.op
@@ -390,7 +396,7 @@ class ViscousSolver:
         fixed = tuple((1.0 - m) * uf for m, uf in zip(mask, u_fixed))
         # a periodic axis' last face is not a boundary value: the first face's unknown sets it
         fixed = tuple(x.at[st.sl(x.ndim, d, -1)].set(0.0) if op.periodic[d] else x for d, x in enumerate(fixed))
-        a_fix = op.fold(op.apply_raw(fine, fixed))
+        a_fix = op.fold(op.apply_raw(fine, fixed, wall))
         b = tuple(m * (r - af) for m, r, af in zip(mask, op.fold(rhs), a_fix))
         x0 = tuple(m * x for m, x in zip(mask, x0))
         atol = jnp.maximum(atol, 1e-300)

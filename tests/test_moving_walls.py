@@ -1,0 +1,113 @@
+"""Moving no-slip walls (``velocity`` on a no_slip side) and oblique inlets
+(``tangential_velocity``): the wall's tangential velocity enters the implicit viscous stress,
+the momentum advection and the strain rate through the ghost values 2 U_w - u."""
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from helpers import BASE, simulate
+from slidewave.io.case import parse_case
+
+
+def single_fluid(rho, nu, **changes):
+    """helpers.BASE with one Newtonian material "fluid" (no interface to transport)."""
+    raw = copy.deepcopy(BASE)
+    raw["materials"] = {"fluid": {"density": rho, "viscosity": {"model": "newtonian", "nu": nu}}}
+    raw["initial"] = {"background": "fluid", "regions": []}
+    raw["physics"] = {"gravity": [0.0, 0.0]}
+    raw.update(changes)
+    raw["output"]["every"] = raw["time"]["end"]
+    return parse_case(raw)
+
+# Ghia, Ghia & Shin (1982), J. Comput. Phys. 48, Table I / II, Re = 100: u on the vertical and v
+# on the horizontal centre line of the cavity (their 129 x 129 solution), walls excluded
+GHIA_Y = np.array([.9766, .9688, .9609, .9531, .8516, .7344, .6172, .5, .4531, .2813, .1719, .1016, .0703, .0625, .0547])
+GHIA_U = np.array([.84123, .78871, .73722, .68717, .23151, .00332, -.13641, -.20581, -.21090, -.15662, -.10150,
+                   -.06434, -.04775, -.04192, -.03717])
+GHIA_X = np.array([.9688, .9609, .9531, .9453, .9063, .8594, .8047, .5, .2344, .2266, .1563, .0938, .0781, .0703, .0625])
+GHIA_V = np.array([-.05906, -.07391, -.08864, -.10313, -.16914, -.22445, -.24533, .05454, .17527, .17507, .16077,
+                   .12317, .10890, .10091, .09233])
+# grid-converged Re = 100 extrema as quoted in the later literature (min u on the vertical,
+# max and min v on the horizontal centre line); Ghia's own are 1.5-3.5 % smaller in magnitude
+CONVERGED = np.array([-0.2140424, 0.1795728, -0.2538030])
+
+
+def test_couette_flow_under_a_moving_lid_at_1000x_explicit_dt():
+    """Plane Couette flow, nu = 1 m^2/s, dt = 1000 x h^2 / (4 nu): the steady profile u = U y / H
+    is exact on the grid (the ghost 2 U - u puts U on the wall), so it holds to round-off."""
+    n, U = 16, 1e-3  # slow: the convective CFL does not bind
+    h = 1.0 / n
+    dt = 1000 * h * h / 4.0
+    case = single_fluid(1000.0, 1.0, domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [0.25, 1.0], "cells": [8, n]},
+                        boundaries={"x_lo": {"type": "periodic"}, "x_hi": {"type": "periodic"},
+                                    "y_hi": {"type": "no_slip", "velocity": [U, 0.0]}},
+                        time={"end": 40 * dt, "dt_max": dt, "dt_init": dt, "cfl": 0.5})
+    model, geom, s, infos = simulate(case)
+    assert all(bool(i.finite) for i in infos)
+    assert min(float(i.visc_cfl) for i in infos[1:]) > 500
+    y = model.grid.centers(1)
+    u = np.asarray(s.u[0])[:-1]
+    assert np.abs(u - U * y[None]).max() / U < 1e-10
+    assert np.abs(np.asarray(s.u[1])).max() < 1e-12
+
+
+def _cavity(n):
+    case = single_fluid(1.0, 0.01, domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [1.0, 1.0], "cells": [n, n]},
+                        boundaries={"y_hi": {"type": "no_slip", "velocity": [1.0, 0.0]}},
+                        time={"end": 20.0, "dt_max": 0.05, "dt_init": 1e-3, "cfl": 0.5})
+    model, geom, s, infos = simulate(case)
+    assert all(bool(i.finite) for i in infos)
+    g = model.grid
+    u = np.asarray(s.u[0])[n // 2]  # the x = 1/2 faces, at the cell centres' heights
+    v = np.asarray(s.u[1])[:, n // 2]
+    su = CubicSpline(np.r_[0.0, g.centers(1), 1.0], np.r_[0.0, u, 1.0])
+    sv = CubicSpline(np.r_[0.0, g.centers(0), 1.0], np.r_[0.0, v, 0.0])
+    fine = np.linspace(0.0, 1.0, 2001)
+    extrema = np.array([su(fine).min(), sv(fine).max(), sv(fine).min()])
+    return su(GHIA_Y) - GHIA_U, sv(GHIA_X) - GHIA_V, extrema
+
+
+def test_lid_driven_cavity_re100_against_ghia():
+    """Lid-driven cavity at Re = U L / nu = 100, steady by t = 20 L / U (t = 30 changes nothing
+    at 5 digits). At 32 x 32 the centre-line profiles lie within 0.01 U of Ghia et al.'s table
+    everywhere (measured 0.0025 for u, 0.0070 for v), about the accuracy of that table itself;
+    the extrema converge to the grid-converged values at second order (16 -> 32: error / 5)."""
+    eu16, ev16, x16 = _cavity(16)
+    eu32, ev32, x32 = _cavity(32)
+    assert np.abs(eu32).max() < 0.01 and np.abs(ev32).max() < 0.01
+    e16, e32 = np.abs(x16 - CONVERGED), np.abs(x32 - CONVERGED)
+    assert np.all(e32 < 0.25 * e16 * 1.1)  # second order: a quarter, 10 % slack
+    assert np.all(e32 / np.abs(CONVERGED) < 0.025)
+
+
+def _stream(nu, initial_v):
+    regions = [{"component": "fluid", "shape": "box", "lo": [0.0, 0.0], "hi": [1.0, 0.5],
+                "velocity": [0.5, initial_v]}]
+    case = single_fluid(1000.0, nu, initial={"background": "fluid", "regions": regions},
+                        boundaries={"x_lo": {"type": "inlet", "component": "fluid", "velocity": 0.5,
+                                             "tangential_velocity": [0.3]},
+                                    "x_hi": {"type": "open"},
+                                    "y_lo": {"type": "periodic"}, "y_hi": {"type": "periodic"}},
+                        time={"end": 0.4, "dt_max": 0.01, "dt_init": 0.01})
+    return simulate(case)
+
+
+def test_oblique_inlet_keeps_a_uniform_stream_and_brings_its_momentum():
+    """An inlet with normal speed 0.5 and tangential 0.3 m/s (periodic along the side):
+    - a stream already at (0.5, 0.3) stays uniform to round-off (with a wall at rest instead,
+      the tangential velocity near the inlet would decay);
+    - into fluid at rest, the tangential momentum inside grows at the inflow's flux
+      rho U V L = 75 N/m until it reaches the outlet (viscous wall shear 1e-5 of it)."""
+    model, geom, s, infos = _stream(1e-3, 0.3)
+    assert np.abs(np.asarray(s.u[0]) - 0.5).max() < 1e-12
+    assert np.abs(np.asarray(s.u[1]) - 0.3).max() < 1e-12
+    model, geom, s, infos = _stream(1e-6, 0.0)
+    g = model.grid
+    v = np.asarray(s.u[1])[:, :-1]  # periodic: the last face repeats the first
+    momentum = 1000.0 * v.sum() * g.dx[0] * g.dx[1]
+    expected = 1000.0 * 0.5 * 0.3 * 0.5 * float(s.t)
+    assert abs(momentum / expected - 1) < 1e-4
+    assert v.max() <= 0.3 + 1e-12 and v.min() >= -1e-12  # transport makes no new extrema
