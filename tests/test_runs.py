@@ -127,6 +127,19 @@ def test_restart_is_bitwise_identical(tmp_path):
     assert fa == fb
 
 
+def test_inlet_delivers_over_exactly_its_window(tmp_path):
+    """Steps end on an inlet's opening and closing times (here not output times), so it delivers
+    U x width x (t_end - t_start) to round-off; a step straddling t_end used to deliver for the
+    whole step."""
+    inlet = "boundaries.x_lo={type='inlet', component='water', velocity=0.3, t_start=0.0133, t_end=0.0477, range=[0.12, 0.14]}"
+    case = load_case(examples_dir() / "dam_break.toml",
+                     ["domain.cells=[32,12]", "output.every=0.06", "time.end=0.06", inlet])
+    summary = run_case(case, tmp_path, progress=False)
+    water = summary["volumes"]["water"]
+    delivered = 0.3 * 0.02 * (0.0477 - 0.0133)
+    assert abs(water["final"] - water["initial"] - delivered) < 1e-9 * delivered
+
+
 def test_restart_keeps_the_runs_default_output_interval():
     """Without output.every the interval is time.end / 20; extending time.end on a restart keeps
     the run's interval (the series goes on as it was) instead of refusing or doubling it."""

@@ -641,6 +641,13 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
         bar.start()
         task = bar.add_task(case.name, total=t_end, completed=float(state.t), dt=float(state.dt))
 
+    # steps also end on the inlets' opening and closing times, so an inlet delivers over exactly
+    # its window (the step that straddled t_end delivered for the whole step)
+    events = sorted({t for i in model.inlets for t in (i.t_start, i.t_end) if 0.0 < t < t_end})
+
+    def next_event(t):
+        return next((e for e in events if e > t * (1 + 1e-12) + 1e-300), t_end)
+
     last_ckpt = time.perf_counter()
     ckpt_every = 60.0 * float(case.output.checkpoint_minutes)
     next_probe = float(state.t) + probe_every
@@ -648,7 +655,7 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
     error = None
     try:
         while float(state.t) < t_end * (1 - 1e-12) and (max_steps is None or int(state.step) < max_steps):
-            t_stop = min(t_end, n_out * every)
+            t_stop = min(t_end, n_out * every, next_event(float(state.t)))
             ts = time.perf_counter()
             new, info = compiled(state, geom, jnp.asarray(t_stop))
             info = jax.device_get(info)
