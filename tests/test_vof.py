@@ -345,12 +345,37 @@ def test_two_components_in_rotation():
         assert abs(volume(a[k], g) - volume(a0[k], g)) < 1e-12 * volume(a0[k], g)
         check_bounded(a[k])
     # independent reconstructions overlap where the two components and the background meet
-    # (the block corners): there the sum exceeds 1 in a few cells (documented in vof.py)
+    # (the block corners); the overlap's redistribution takes most of it back (documented in
+    # vof.py): measured max(sum - 1) 0.039 in 2 cells, excess 6.9e-5 of the volume (without
+    # it 0.27 in 6 cells, 7e-4)
     excess = a.sum(0) - 1.0
     ex_vol = np.maximum(excess, 0.0).sum() / a0.sum()
     print(f"two components: max(sum - 1) = {excess.max():.3f}, cells > 0.01: "
           f"{(excess > 0.01).sum()}, excess volume / components' volume = {ex_vol:.2e}")
-    assert (excess > 0.01).sum() <= 12 and ex_vol < 0.01
+    assert (excess > 0.01).sum() <= 4 and ex_vol < 2e-4 and excess.max() < 0.1
+
+
+def test_two_components_stirred_together_do_not_overlap():
+    """A disk of slide straddling a water layer's surface, wound up by the single vortex
+    psi = sin^2(pi x) sin^2(pi y) / pi for 500 steps (t = 2.3): the mixed cells of the two
+    components are where their independent reconstructions overlap. With the overlap handed to
+    neighbours with room: max(sum - 1) = 0.026, 6 cells above 0.01, excess 7.1e-5 of the
+    components' volume; without, 0.53, 16 cells and 1.0e-3. Each component still keeps its
+    volume to round-off and stays in [0, 1]."""
+    g = G64
+    disk = lambda x, y: (x - 0.5) ** 2 + (y - 0.5) ** 2 < 0.15 ** 2
+    slide = fractions(g, disk)
+    water = fractions(g, lambda x, y: (y < 0.5) & ~disk(x, y))
+    a0 = np.stack([water, slide])
+    u = streamfunction_velocity(g, lambda x, y: np.sin(np.pi * x) ** 2 * np.sin(np.pi * y) ** 2 / np.pi)
+    dt = 0.3 * g.dx[0] / max(np.abs(x).max() for x in u)
+    a = run(a0, u, dt, g, 500, full=True)
+    for k in range(2):
+        assert abs(volume(a[k], g) - volume(a0[k], g)) < 1e-12 * volume(a0[k], g)
+        check_bounded(a[k])
+    excess = a.sum(0) - 1.0
+    assert excess.max() < 0.1
+    assert np.maximum(excess, 0.0).sum() / a0.sum() < 2e-4
 
 
 def test_two_complementary_components_keep_their_sum():

@@ -40,13 +40,19 @@ component's volume is conserved to round-off and each stays in [0, 1]. Where two
 components share cells, their two independent interfaces are not made consistent: where they
 share a straight contact and no background is present, the two reconstructions are
 complementary and the sum stays 1; at triple points (component / component / background, e.g.
-the corners of a slide block resting on water) the strips of both can overlap or leave a gap,
-and the sum exceeds 1 (or falls below) in the few cells around that point. Measured (block on
-a water layer, half a revolution at 64^2, tests/test_vof.py): max(sum - 1) = 0.27 in 6 cells
-with sum - 1 > 0.01, excess volume 7e-4 of the components' volume. Nothing is clipped or
-renormalised here (that would break each component's conservation); callers that need the
-background fraction should use max(0, 1 - sum(alpha)) or renormalise for the material
-properties only.
+the corners of a slide block resting on water) and in cells where the two are mixed (a slide
+breaking up in water) the strips of both can overlap or leave a gap. What a step leaves above a
+sum of 1 is handed to the face neighbours with room, every component in proportion to its
+share (``_redistribute_sum``; conservative, bounded, a no-op where nothing overlaps). Measured
+with it (tests/test_vof.py, 64^2): block on a water layer, half a revolution, max(sum - 1) =
+0.039 in 2 cells with sum - 1 > 0.01, excess volume 6.9e-5 of the components' volume (0.27, 6
+cells, 7e-4 without); a slide disk stirred into a water layer by a single vortex, 500 steps,
+0.026, 6 cells, 7.1e-5 (0.53, 16 cells, 1.0e-3 without); a 0.04 m^2 slide entering water down
+a 30 deg slope through an inlet (320x80, t = 1.2 s), 1.23, 21 cells, 1.3e-4 m^2 (1.97, 224
+cells, 5.3e-3 m^2, 13 % of the slide, without). What remains sits in mixed cells whose
+neighbours are full. Nothing is clipped or renormalised (that would break each component's
+conservation); callers that need the background fraction should use max(0, 1 - sum(alpha)) or
+renormalise for the material properties only.
 
 Round-off clipping
 ------------------
@@ -351,9 +357,66 @@ def _redistribute(c, A, inv_v, grid: Grid):
     return c - inv_v * div, transfers
 
 
+def _redistribute_sum(c, A, inv_v, grid: Grid, live=None):
+    """Move each cell's excess of the components' sum over 1 to its face neighbours with room
+    (1 - sum > 0), as extra face fluxes of every component in proportion to its share of the
+    cell, so that the components no longer overlap there; each keeps its volume to round-off
+    and stays in [0, 1] (a neighbour takes at most its room, split evenly between the cells that
+    push into it; what the neighbours cannot take stays in place).
+
+    Several components are advected independently against "the rest" (see the module notes):
+    in mixed cells of two components their reconstructions can both put fluid on the same side,
+    and their strips then carry up to twice the volume the strip holds. In a granular slide
+    plunging into water that drifts far: sums up to 2.0 (water and slide both full in one cell)
+    in ``validation``-style inlet runs. The receiving neighbours are mostly the gaps the same
+    overlap left behind (the total volume is fixed, so overlap elsewhere is a gap).
+    ``live``: optional cell mask; cells outside it (the periodic wrapper's ghost layers) neither
+    give nor take. Cells with sum <= 1 and no such neighbour are untouched (bitwise).
+    Returns (c_new, transfers): transfers[d] of shape (m, *face_shape(d)), volume, signed along +d."""
+    f64 = jnp.float64
+    ndim, nd = grid.ndim, c.ndim
+    inv = jnp.broadcast_to(jnp.asarray(inv_v, f64), c.shape)[0]
+    V = jnp.where(inv > 0.0, 1.0 / jnp.where(inv > 0.0, inv, 1.0), 0.0)
+    tot = jnp.sum(c, axis=0)
+    over = jnp.maximum(tot - 1.0, 0.0) * V
+    room = jnp.clip(1.0 - tot, 0.0, 1.0) * V
+    if live is not None:
+        over, room = over * live, room * live
+    share = jnp.where(tot > 0.0, c / jnp.where(tot > 0.0, tot, 1.0), 0.0)  # each component's part
+    masks = []
+    for d in range(ndim):
+        Ad = jnp.broadcast_to(jnp.asarray(A[d], f64), grid.face_shape(d))
+        masks.append((Ad[_sl(ndim, d, slice(1, -1))] > 0.0).astype(f64))
+
+    def pad(x, ax, lo, hi):
+        w = [(0, 0)] * x.ndim
+        w[ax] = (lo, hi)
+        return jnp.pad(x, w)
+
+    def nb_sum(x):
+        out = 0.0
+        for d in range(ndim):
+            L, R = _cells_lo_hi(x, d)
+            out = out + pad(masks[d] * R, d, 0, 1) + pad(masks[d] * L, d, 1, 0)
+        return out
+
+    share_room = room / jnp.maximum(nb_sum((over > 0.0).astype(f64)), 1.0)
+    R = nb_sum(share_room)
+    fo = jnp.where(R > 0.0, jnp.minimum(1.0, over / jnp.where(R > 0.0, R, 1.0)), 0.0)
+    transfers, div = [], 0.0
+    for d in range(ndim):
+        (foL, foR), (srL, srR) = _cells_lo_hi(fo, d), _cells_lo_hi(share_room, d)
+        shL, shR = _cells_lo_hi(share, d + 1)
+        T = pad(masks[d][None] * ((foL * srR)[None] * shL - (foR * srL)[None] * shR), d + 1, 1, 1)
+        transfers.append(T)
+        T_lo, T_hi = _cells_lo_hi(T, d + 1)
+        div = div + (T_hi - T_lo)
+    return c - inv_v * div, transfers
+
+
 @partial(jax.jit, static_argnames=("grid", "method", "clip_tol"))
 def advect_vof(alpha, u, dt, grid: Grid, step, inflow=None, open_frac=None, face_frac=None, *,
-               method="myc", clip_tol=CLIP_TOL):
+               method="myc", clip_tol=CLIP_TOL, live_cells=None):
     """Advance the advected components' volume fractions by one time step.
 
     alpha: (m, *grid.shape) volume fractions of the m advected components (fraction of the
@@ -369,6 +432,8 @@ def advect_vof(alpha, u, dt, grid: Grid, step, inflow=None, open_frac=None, face
         face_shape(d)); default all ones.
     method: interface normal, "myc" (mixed Youngs-centred, default) or "youngs".
     clip_tol: excursions outside [0, 1] up to this size are set to the bound (round-off).
+    live_cells: optional cell mask (grid.shape) of the cells the redistributions may move
+        volume between (``vof_periodic`` excludes its ghost layers); default all.
 
     Returns (alpha_new, flux): flux[d] of shape (m, *grid.face_shape(d)) is the volume of each
     component that crossed each face during dt per unit (open) face area (m), signed along +d;
@@ -403,6 +468,10 @@ def advect_vof(alpha, u, dt, grid: Grid, step, inflow=None, open_frac=None, face
     c, fluxes = jax.lax.cond(jnp.asarray(step) % 2 == 0, lambda: run(fwd), lambda: run(fwd[::-1]))
     if cut is not None:
         c, transfers = _redistribute(c, A, inv_v, grid)
+        fluxes = tuple(f + jnp.where(A[d] > 0.0, T / jnp.where(A[d] > 0.0, A[d], 1.0), 0.0)
+                       for d, (f, T) in enumerate(zip(fluxes, transfers)))
+    if alpha.shape[0] > 1:  # several components: undo their overlap where it formed
+        c, transfers = _redistribute_sum(c, A, inv_v, grid, live_cells)
         fluxes = tuple(f + jnp.where(A[d] > 0.0, T / jnp.where(A[d] > 0.0, A[d], 1.0), 0.0)
                        for d, (f, T) in enumerate(zip(fluxes, transfers)))
     c = jnp.where((c < 0.0) & (c > -clip_tol), 0.0, c)

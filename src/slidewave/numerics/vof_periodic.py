@@ -10,6 +10,7 @@ and get identical fluxes, so volume is conserved to round-off as without periodi
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 
 from ..grid.mac import Grid
 from . import stencil as st
@@ -69,8 +70,16 @@ def advect(alpha, u, dt, grid: Grid, step, periodic: tuple, inflow=None, open_fr
                     ax = (d if d < k else d - 1) + 1
                     inflow[k] = tuple(None if x is None else _wrap_cells(jnp.asarray(x), ax, g) for x in inflow[k])
     ext = Grid(tuple(shape), tuple(lo), tuple(hi), grid.axisymmetric)
+    # the redistribution of overlapping components must not move volume into the ghost layers,
+    # which are cut off below
+    live = np.ones(ext.shape)
+    for d in range(nd):
+        if periodic[d]:
+            live[st.sl(nd, d, slice(0, g))] = 0.0
+            live[st.sl(nd, d, slice(-g, None))] = 0.0
     a_new, flux = advect_vof(a, tuple(uu), dt, ext, step, inflow=tuple(inflow) if inflow is not None else None,
-                             open_frac=of, face_frac=tuple(ff) if ff is not None else None)
+                             open_frac=of, face_frac=tuple(ff) if ff is not None else None,
+                             live_cells=jnp.asarray(live) if alpha.shape[0] > 1 else None)
     flux = list(flux)
     for d in range(nd):
         if not periodic[d]:
