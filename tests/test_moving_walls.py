@@ -111,3 +111,47 @@ def test_oblique_inlet_keeps_a_uniform_stream_and_brings_its_momentum():
     expected = 1000.0 * 0.5 * 0.3 * 0.5 * float(s.t)
     assert abs(momentum / expected - 1) < 1e-4
     assert v.max() <= 0.3 + 1e-12 and v.min() >= -1e-12  # transport makes no new extrema
+
+
+def test_annular_couette_flow_axisymmetric_second_order():
+    """Axisymmetric (r, z): fluid between r1 = 0.5 and r2 = 1 m, the outer wall sliding along z
+    at U, periodic in z: u_z = U ln(r / r1) / ln(r2 / r1). Error 6.7e-4 U at 16 cells across the
+    gap, 1.7e-4 U at 32: second order."""
+    errs = []
+    for n in (16, 32):
+        r1, r2, U = 0.5, 1.0, 1e-3
+        h = (r2 - r1) / n
+        dt = 1000 * h * h / 4
+        case = single_fluid(1000.0, 1.0,
+                            domain={"mode": "axisymmetric", "lo": [r1, 0.0], "hi": [r2, 0.125], "cells": [n, 4]},
+                            boundaries={"x_lo": {"type": "no_slip"}, "x_hi": {"type": "no_slip", "velocity": [0.0, U]},
+                                        "y_lo": {"type": "periodic"}, "y_hi": {"type": "periodic"}},
+                            time={"end": 60 * dt, "dt_max": dt, "dt_init": dt, "cfl": 0.5})
+        model, geom, s, infos = simulate(case)
+        r = model.grid.centers(0)
+        w = np.asarray(s.u[1])
+        exact = U * np.log(r / r1) / np.log(r2 / r1)
+        errs.append(np.abs(w - exact[:, None]).max() / U)
+        assert np.abs(np.asarray(s.u[0])).max() < 1e-15
+    assert errs[1] < 1e-3
+    assert 1.9 < np.log2(errs[0] / errs[1]) < 2.1
+
+
+def test_3d_couette_flow_under_a_lid_moving_diagonally():
+    """3D, periodic in x and z, the top wall moving at (U, 0, W): both profiles linear, exact on
+    the grid to round-off."""
+    n, U, W = 16, 1e-3, -5e-4
+    h = 1.0 / n
+    dt = 1000 * h * h / 4.0
+    case = single_fluid(1000.0, 1.0, domain={"mode": "planar", "lo": [0.0, 0.0, 0.0], "hi": [0.25, 1.0, 0.25],
+                                             "cells": [4, n, 4]},
+                        physics={"gravity": [0.0, 0.0, 0.0]},
+                        boundaries={"x_lo": {"type": "periodic"}, "x_hi": {"type": "periodic"},
+                                    "z_lo": {"type": "periodic"}, "z_hi": {"type": "periodic"},
+                                    "y_hi": {"type": "no_slip", "velocity": [U, 0.0, W]}},
+                        time={"end": 40 * dt, "dt_max": dt, "dt_init": dt, "cfl": 0.5})
+    model, geom, s, infos = simulate(case)
+    y = model.grid.centers(1)[None, :, None]
+    assert np.abs(np.asarray(s.u[0]) - U * y).max() / U < 1e-10
+    assert np.abs(np.asarray(s.u[2]) - W * y).max() / abs(W) < 1e-10
+    assert np.abs(np.asarray(s.u[1])).max() < 1e-12
