@@ -303,3 +303,9 @@ def test_any_wrong_value_on_any_key_is_one_line_or_accepted(example):
             if r.exit_code not in (0, 2) or "Traceback" in r.output or (r.exit_code == 2 and len(lines) != 1):
                 bad.append(f"{key}={value}: exit {r.exit_code}: {r.output.strip()[:200]!r}")
     assert not bad, "\n".join(bad)
+
+
+def test_check_shows_moving_walls_and_inlets():
+    check_shows("lid_driven_cavity.toml", [], "y_hi: [1.0, 0.0] m/s")
+    inlet = "boundaries.x_lo={type='inlet', component='water', velocity=0.3, t_end=0.2, tangential_velocity=[-0.1]}"
+    check_shows("dam_break.toml", [inlet], "x_lo: water at 0.3 m/s normal, tangential [-0.1] m/s, 0 s to 0.2 s")

@@ -346,6 +346,17 @@ def describe_case(case) -> dict[str, Any]:
     friction = [f"{name}: mu_wall {b.mu_wall:g} ({b.wall_law or 'coulomb'})" for _, _, name, b in walls]
     if friction:
         out["friction_walls"] = ", ".join(friction)
+    moving = [f"{SIDE_NAMES[d]}_{('lo', 'hi')[k]}: {list(v)} m/s" for d, k, v in _moving_walls(case)]
+    if moving:
+        out["moving_walls"] = ", ".join(moving)
+    inlets = []
+    for i in _inlets(case, list(case.component_names)):
+        end = "end" if math.isinf(i.t_end) else f"{i.t_end:g} s"
+        tang = f", tangential {list(i.tangential)} m/s" if i.tangential else ""
+        inlets.append(f"{SIDE_NAMES[i.axis]}_{('lo', 'hi')[i.side]}: {case.component_names[i.component + 1]} "
+                      f"at {i.speed:g} m/s normal{tang}, {i.t_start:g} s to {end}")
+    if inlets:
+        out["inlets"] = "; ".join(inlets)
     if has_coulomb_wall(case):
         out["wall_normal_stress"] = (f"{case.physics.wall_normal_stress} (the normal stress of the Coulomb walls: "
                                      + ("p - 2 eta D_nn)" if case.physics.wall_normal_stress == "traction" else "p)"))
