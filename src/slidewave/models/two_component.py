@@ -325,9 +325,9 @@ class Model:
             on = (t >= inlet.t_start) & (t < inlet.t_end)
             tang = [a for a in range(nd) if a != e]
             for j, d in enumerate(tang):
-                # the window's open fraction at the nodes along d, where u_d lives
-                a = tang.index(d)
-                m_nodes = st.avg(st.edge_pad(jnp.asarray(m), a), a)
+                # the window's open fraction (axis j of the mask is d) at the nodes along d,
+                # where u_d lives
+                m_nodes = st.avg(st.edge_pad(jnp.asarray(m), j), j)
                 val = jnp.where(on, inlet.tangential[j] * m_nodes, 0.0)
                 wall[d][e][inlet.side] = jnp.expand_dims(val, e)
         return tuple(tuple(tuple(p) for p in row) for row in wall)
