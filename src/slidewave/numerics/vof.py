@@ -302,6 +302,32 @@ def _sweep(c, cc, d, u, dt, grid: Grid, A, inv_v, inflow, method, live, cut=None
 # --------------------------------------------------------------------------------------------
 # small cut cells: conservative redistribution of what the step pushed out of [0, 1]
 # --------------------------------------------------------------------------------------------
+def _open_face_masks(A, grid: Grid):
+    """Per axis: 1 on the interior faces with an open aperture (face_shape(d) less its two ends)."""
+    out = []
+    for d in range(grid.ndim):
+        Ad = jnp.broadcast_to(jnp.asarray(A[d], jnp.float64), grid.face_shape(d))
+        out.append((Ad[_sl(grid.ndim, d, slice(1, -1))] > 0.0).astype(jnp.float64))
+    return out
+
+
+def _pad_axis(x, ax, lo, hi):
+    w = [(0, 0)] * x.ndim
+    w[ax] = (lo, hi)
+    return jnp.pad(x, w)
+
+
+def _neighbour_sum(x, masks, lead: int = 0):
+    """Sum over each cell's face neighbours across open faces of the cell field x (``lead``
+    leading axes before the grid's)."""
+    tot = 0.0
+    for d, m in enumerate(masks):
+        ax = d + lead
+        L, R = _cells_lo_hi(x, ax)  # the two cells beside each interior face
+        tot = tot + _pad_axis(m * R, ax, 0, 1) + _pad_axis(m * L, ax, 1, 0)
+    return tot
+
+
 def _redistribute(c, A, inv_v, grid: Grid):
     """Move each cell's excess over 1 (and its deficit below 0) to (from) its face neighbours
     across open faces, as extra face fluxes, so that every component stays in [0, 1] and keeps
@@ -322,35 +348,18 @@ def _redistribute(c, A, inv_v, grid: Grid):
     under = jnp.maximum(-c, 0.0) * V
     room = jnp.clip(1.0 - c, 0.0, 1.0) * V
     cont = jnp.clip(c, 0.0, 1.0) * V
-    nd, ndim = c.ndim, grid.ndim
-    masks = []  # open interior faces
-    for d in range(ndim):
-        Ad = jnp.broadcast_to(jnp.asarray(A[d], f64), grid.face_shape(d))
-        masks.append((Ad[_sl(ndim, d, slice(1, -1))] > 0.0).astype(f64)[None])
-
-    def pad(x, ax, lo, hi):
-        w = [(0, 0)] * nd
-        w[ax] = (lo, hi)
-        return jnp.pad(x, w)
-
-    def nb_sum(x):
-        tot = 0.0
-        for d in range(ndim):
-            ax = d + 1
-            L, R = _cells_lo_hi(x, ax)  # the two cells beside each interior face
-            tot = tot + pad(masks[d] * R, ax, 0, 1) + pad(masks[d] * L, ax, 1, 0)
-        return tot
-
-    share_room = room / jnp.maximum(nb_sum((over > 0.0).astype(f64)), 1.0)
-    share_cont = cont / jnp.maximum(nb_sum((under > 0.0).astype(f64)), 1.0)
-    R, C = nb_sum(share_room), nb_sum(share_cont)
+    ndim = grid.ndim
+    masks = [m[None] for m in _open_face_masks(A, grid)]  # leading component axis
+    share_room = room / jnp.maximum(_neighbour_sum((over > 0.0).astype(f64), masks, 1), 1.0)
+    share_cont = cont / jnp.maximum(_neighbour_sum((under > 0.0).astype(f64), masks, 1), 1.0)
+    R, C = _neighbour_sum(share_room, masks, 1), _neighbour_sum(share_cont, masks, 1)
     fo = jnp.where(R > 0.0, jnp.minimum(1.0, over / jnp.where(R > 0.0, R, 1.0)), 0.0)
     fu = jnp.where(C > 0.0, jnp.minimum(1.0, under / jnp.where(C > 0.0, C, 1.0)), 0.0)
     transfers, div = [], 0.0
     for d in range(ndim):
         ax = d + 1
         (foL, foR), (fuL, fuR), (srL, srR), (scL, scR) = (_cells_lo_hi(x, ax) for x in (fo, fu, share_room, share_cont))
-        T = pad(masks[d] * (foL * srR - foR * srL + fuR * scL - fuL * scR), ax, 1, 1)
+        T = _pad_axis(masks[d] * (foL * srR - foR * srL + fuR * scL - fuL * scR), ax, 1, 1)
         transfers.append(T)
         T_lo, T_hi = _cells_lo_hi(T, ax)
         div = div + (T_hi - T_lo)
@@ -374,7 +383,7 @@ def _redistribute_sum(c, A, inv_v, grid: Grid, live=None):
     give nor take. Cells with sum <= 1 and no such neighbour are untouched (bitwise).
     Returns (c_new, transfers): transfers[d] of shape (m, *face_shape(d)), volume, signed along +d."""
     f64 = jnp.float64
-    ndim, nd = grid.ndim, c.ndim
+    ndim = grid.ndim
     inv = jnp.broadcast_to(jnp.asarray(inv_v, f64), c.shape)[0]
     V = jnp.where(inv > 0.0, 1.0 / jnp.where(inv > 0.0, inv, 1.0), 0.0)
     tot = jnp.sum(c, axis=0)
@@ -383,31 +392,15 @@ def _redistribute_sum(c, A, inv_v, grid: Grid, live=None):
     if live is not None:
         over, room = over * live, room * live
     share = jnp.where(tot > 0.0, c / jnp.where(tot > 0.0, tot, 1.0), 0.0)  # each component's part
-    masks = []
-    for d in range(ndim):
-        Ad = jnp.broadcast_to(jnp.asarray(A[d], f64), grid.face_shape(d))
-        masks.append((Ad[_sl(ndim, d, slice(1, -1))] > 0.0).astype(f64))
-
-    def pad(x, ax, lo, hi):
-        w = [(0, 0)] * x.ndim
-        w[ax] = (lo, hi)
-        return jnp.pad(x, w)
-
-    def nb_sum(x):
-        out = 0.0
-        for d in range(ndim):
-            L, R = _cells_lo_hi(x, d)
-            out = out + pad(masks[d] * R, d, 0, 1) + pad(masks[d] * L, d, 1, 0)
-        return out
-
-    share_room = room / jnp.maximum(nb_sum((over > 0.0).astype(f64)), 1.0)
-    R = nb_sum(share_room)
+    masks = _open_face_masks(A, grid)
+    share_room = room / jnp.maximum(_neighbour_sum((over > 0.0).astype(f64), masks), 1.0)
+    R = _neighbour_sum(share_room, masks)
     fo = jnp.where(R > 0.0, jnp.minimum(1.0, over / jnp.where(R > 0.0, R, 1.0)), 0.0)
     transfers, div = [], 0.0
     for d in range(ndim):
         (foL, foR), (srL, srR) = _cells_lo_hi(fo, d), _cells_lo_hi(share_room, d)
         shL, shR = _cells_lo_hi(share, d + 1)
-        T = pad(masks[d][None] * ((foL * srR)[None] * shL - (foR * srL)[None] * shR), d + 1, 1, 1)
+        T = _pad_axis(masks[d][None] * ((foL * srR)[None] * shL - (foR * srL)[None] * shR), d + 1, 1, 1)
         transfers.append(T)
         T_lo, T_hi = _cells_lo_hi(T, d + 1)
         div = div + (T_hi - T_lo)
