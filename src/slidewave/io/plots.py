@@ -83,7 +83,9 @@ def plot_snapshot(vtr_path: str | os.PathLike, png_path: str | os.PathLike) -> P
     cut, xn, zn = _section(coords)
     xc, zc = 0.5 * (xn[1:] + xn[:-1]), 0.5 * (zn[1:] + zn[:-1])
     alphas = {k: cut(v) for k, v in fields.items() if k.startswith("alpha.") and v.ndim == ndim}
-    panels = [(k, v) for k, v in alphas.items()]
+    # one material (no interface): its fraction is 1 everywhere, nothing to show; with a velocity
+    # field the |u| panel is the picture (a lid-driven cavity)
+    panels = [(k, v) for k, v in alphas.items()] if len(alphas) > 1 or "u" not in fields else []
     vel = None
     if "u" in fields and fields["u"].shape[0] == ndim:
         u = fields["u"]
