@@ -27,6 +27,7 @@ test: $(STAMP)
 validate: $(STAMP)
 	$(BIN)/pytest -q -m validation
 	$(BIN)/python validation/dam_break.py
+	$(BIN)/python validation/lid_cavity.py
 	$(BIN)/python validation/collapses.py
 
 bench: $(STAMP)

@@ -4,11 +4,12 @@ the momentum advection and the strain rate through the ghost values 2 U_w - u.""
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from helpers import BASE, simulate
+from slidewave.analysis.cavity import centre_lines, extrema, ghia_errors, read_ghia
 from slidewave.io.case import parse_case
 
 
@@ -22,14 +23,9 @@ def single_fluid(rho, nu, **changes):
     raw["output"]["every"] = raw["time"]["end"]
     return parse_case(raw)
 
-# Ghia, Ghia & Shin (1982), J. Comput. Phys. 48, Table I / II, Re = 100: u on the vertical and v
-# on the horizontal centre line of the cavity (their 129 x 129 solution), walls excluded
-GHIA_Y = np.array([.9766, .9688, .9609, .9531, .8516, .7344, .6172, .5, .4531, .2813, .1719, .1016, .0703, .0625, .0547])
-GHIA_U = np.array([.84123, .78871, .73722, .68717, .23151, .00332, -.13641, -.20581, -.21090, -.15662, -.10150,
-                   -.06434, -.04775, -.04192, -.03717])
-GHIA_X = np.array([.9688, .9609, .9531, .9453, .9063, .8594, .8047, .5, .2344, .2266, .1563, .0938, .0781, .0703, .0625])
-GHIA_V = np.array([-.05906, -.07391, -.08864, -.10313, -.16914, -.22445, -.24533, .05454, .17527, .17507, .16077,
-                   .12317, .10890, .10091, .09233])
+
+# Ghia, Ghia & Shin (1982), Tables I and II (u on x = 1/2, v on y = 1/2)
+GHIA = Path(__file__).parents[1] / "validation" / "data" / "ghia_1982.csv"
 # grid-converged Re = 100 extrema as quoted in the later literature (min u on the vertical,
 # max and min v on the horizontal centre line); Ghia's own are 1.5-3.5 % smaller in magnitude
 CONVERGED = np.array([-0.2140424, 0.1795728, -0.2538030])
@@ -60,14 +56,9 @@ def _cavity(n):
                         time={"end": 20.0, "dt_max": 0.05, "dt_init": 1e-3, "cfl": 0.5})
     model, geom, s, infos = simulate(case)
     assert all(bool(i.finite) for i in infos)
-    g = model.grid
-    u = np.asarray(s.u[0])[n // 2]  # the x = 1/2 faces, at the cell centres' heights
-    v = np.asarray(s.u[1])[:, n // 2]
-    su = CubicSpline(np.r_[0.0, g.centers(1), 1.0], np.r_[0.0, u, 1.0])
-    sv = CubicSpline(np.r_[0.0, g.centers(0), 1.0], np.r_[0.0, v, 0.0])
-    fine = np.linspace(0.0, 1.0, 2001)
-    extrema = np.array([su(fine).min(), sv(fine).max(), sv(fine).min()])
-    return su(GHIA_Y) - GHIA_U, sv(GHIA_X) - GHIA_V, extrema
+    su, sv = centre_lines(model.grid, s.u)
+    eu, ev = ghia_errors(su, sv, read_ghia(GHIA, 100))
+    return eu, ev, np.array(extrema(su, sv))
 
 
 def test_lid_driven_cavity_re100_against_ghia():
