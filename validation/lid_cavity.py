@@ -53,7 +53,7 @@ def main(quick: bool = False):
              "solution (129 x 129, second order) is itself within about 0.5-1 % of U of grid-converged ones.", "",
              "| Re | grid | steps | wall s | max u error / U | max v error / U | KE change, last 10 % of t |",
              "|---|---|---|---|---|---|---|"]
-    profiles, ext = {}, {}
+    profiles, ext, ghia_max = {}, {}, {}
     for re, ns in grids.items():
         table = read_ghia(GHIA, re)
         for n in ns:
@@ -61,6 +61,7 @@ def main(quick: bool = False):
             eu, ev = ghia_errors(su, sv, table)
             profiles[(re, n)] = (su, sv)
             ext[(re, n)] = extrema(su, sv)
+            ghia_max[(re, n)] = max(np.abs(eu).max(), np.abs(ev).max())
             lines.append(f"| {re} | {n}x{n} | {s['steps']} | {s['wall_time_s']:.0f} | {np.abs(eu).max():.4f} | "
                          f"{np.abs(ev).max():.4f} | {drift:.1e} |")
     lines += ["", "Re = 100 extrema (min u on x = 1/2, max v, min v on y = 1/2) against the grid-converged values "
@@ -72,6 +73,13 @@ def main(quick: bool = False):
         lines.append(f"- {n}x{n}: " + ", ".join(f"{x:.5f}" for x in ext[(100, n)]) +
                      f" (errors {', '.join(f'{x:.1e}' for x in e)}{order})")
         prev = e
+    n0, n1 = grids[100][-2], grids[100][-1]
+    e0 = np.abs(np.array(ext[(100, n0)]) - CONVERGED_100).max()
+    e1 = np.abs(np.array(ext[(100, n1)]) - CONVERGED_100).max()
+    if e1 < e0 and ghia_max[(100, n1)] >= ghia_max[(100, n0)]:
+        lines += ["", f"From {n0}x{n0} to {n1}x{n1} the extrema close in on the grid-converged values while the "
+                      "difference to Ghia et al.'s table does not fall: at these grids that table, not the grid, "
+                      "sets the comparison's floor."]
     (HERE / "lid_cavity.md").write_text("\n".join(lines) + "\n")
     try:
         import matplotlib
