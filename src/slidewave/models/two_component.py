@@ -209,6 +209,11 @@ class Model:
         self.face_vol = tuple(jnp.asarray(_volume(grid, (d,))) for d in range(grid.ndim))
         self.area = tuple(jnp.asarray(grid.face_area(d)) for d in range(grid.ndim))
         self._inlet_masks = tuple(inlet_window(grid, i) for i in inlets)
+        # per inlet with a tangential velocity, per tangential axis d: the window's open fraction
+        # at the nodes along d, where u_d lives (axis j of the mask is the j-th tangential axis)
+        self._inlet_node_masks = tuple(
+            tuple(np.asarray(st.avg(st.edge_pad(jnp.asarray(m), j), j)) for j in range(grid.ndim - 1))
+            if i.tangential else () for i, m in zip(inlets, self._inlet_masks))
 
     # --- static masks ------------------------------------------------------------------
     def boundary_face_mask(self, d: int) -> np.ndarray:
@@ -318,17 +323,14 @@ class Model:
             for d in range(nd):
                 if d != e and vel[d] != 0.0:
                     wall[d][e][k] = jnp.asarray(vel[d])
-        for inlet, m in zip(self.inlets, self._inlet_masks):
+        for inlet, nodes in zip(self.inlets, self._inlet_node_masks):
             if not inlet.tangential:
                 continue
             e = inlet.axis
             on = (t >= inlet.t_start) & (t < inlet.t_end)
             tang = [a for a in range(nd) if a != e]
             for j, d in enumerate(tang):
-                # the window's open fraction (axis j of the mask is d) at the nodes along d,
-                # where u_d lives
-                m_nodes = st.avg(st.edge_pad(jnp.asarray(m), j), j)
-                val = jnp.where(on, inlet.tangential[j] * m_nodes, 0.0)
+                val = jnp.where(on, inlet.tangential[j] * jnp.asarray(nodes[j]), 0.0)
                 wall[d][e][inlet.side] = jnp.expand_dims(val, e)
         return tuple(tuple(tuple(p) for p in row) for row in wall)
 

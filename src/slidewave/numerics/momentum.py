@@ -88,9 +88,9 @@ def advect_momentum(grid: Grid, sides: Sides, u: tuple, rho_face: tuple, mass_fl
     sides (``boundary.wall_pair``; None: at rest). Returns (u_star, rho_star) on faces; fixed
     faces (mask 0) keep their velocity and density.
 
-    On no-slip sides and inlets the tangential velocity carried across the side is the wall's
-    own (0 or the inlet's tangential velocity), not an upwind value: only an inlet has a mass
-    flux there, and its inflow brings exactly the velocity the inlet prescribes.
+    On inlets the tangential velocity carried across the side is the inlet's own (0 or its
+    tangential velocity), not an upwind value from the mirrored ghost: the inflow brings exactly
+    the velocity the inlet prescribes (other walls have no mass flux through them).
     """
     nd = grid.ndim
     signs = tuple((tangential_sign(a), tangential_sign(b)) for a, b in sides)
@@ -117,7 +117,7 @@ def advect_momentum(grid: Grid, sides: Sides, u: tuple, rho_face: tuple, mass_fl
                 line = st.ghost_pad(u[d], e, *signs[e], wp)
                 q = _face_value(line, e, F, limiter)
                 for k, end in ((0, slice(0, 1)), (1, slice(-1, None))):
-                    if signs[e][k] == -1.0:  # on the wall: the wall's velocity
+                    if sides[e][k] == "inlet":  # the inflow's own tangential velocity
                         g = 0.0 if wp is None or wp[k] is None else wp[k]
                         q = q.at[st.sl(nd, e, end)].set(jnp.broadcast_to(g, q[st.sl(nd, e, end)].shape))
                 mom = mom - st.diff(F * q, e)
