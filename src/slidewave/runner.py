@@ -31,42 +31,41 @@ SIDE_NAMES = ("x", "y", "z")
 RUNAWAY_CFL = 10.0
 
 
+def side_name(d: int, k: int) -> str:
+    """"x_lo" ... "z_hi": the case file's name of side k (0 lo, 1 hi) of axis d."""
+    return f"{SIDE_NAMES[d]}_{('lo', 'hi')[k]}"
+
+
+def _each_side(case):
+    """(axis, 0/1 for lo/hi, side name, boundary or None) over every side of the domain."""
+    for d in range(case.ndim):
+        for k in (0, 1):
+            yield d, k, side_name(d, k), case.boundary(side_name(d, k))
+
+
+def _side_pairs(case, f) -> tuple:
+    """Per axis (f(axis, 0, lo boundary), f(axis, 1, hi boundary)); a boundary is None where the
+    case leaves the side out (a no-slip wall)."""
+    return tuple(tuple(f(d, k, case.boundary(side_name(d, k))) for k in (0, 1)) for d in range(case.ndim))
+
+
 def _sides(case) -> tuple:
-    nd = case.ndim
     friction = {(d, k) for d, k, _, _ in _friction_walls(case)}
-    out = []
-    for d in range(nd):
-        pair = []
-        for k, end in enumerate(("lo", "hi")):
-            b = case.boundary(f"{SIDE_NAMES[d]}_{end}")
-            pair.append("friction" if (d, k) in friction else b.type if b is not None else "no_slip")
-        out.append(tuple(pair))
-    return tuple(out)
+    return _side_pairs(case, lambda d, k, b: "friction" if (d, k) in friction
+                       else b.type if b is not None else "no_slip")
 
 
 def _open_total_pressure(case) -> tuple:
     """Per axis (lo, hi): whether inflow through that side sees the atmosphere's total pressure
     (open sides with ``inflow_pressure = "total"``, the default; other kinds: False)."""
-    out = []
-    for d in range(case.ndim):
-        pair = []
-        for end in ("lo", "hi"):
-            b = case.boundary(f"{SIDE_NAMES[d]}_{end}")
-            pair.append(b is not None and b.type == "open" and b.inflow_pressure == "total")
-        out.append(tuple(pair))
-    return tuple(out)
+    return _side_pairs(case, lambda d, k, b: b is not None and b.type == "open" and b.inflow_pressure == "total")
 
 
 def _friction_walls(case) -> list:
     """(axis, 0/1 for lo/hi, side name, boundary) of the no-slip walls with Coulomb friction
     (mu_wall): the sides ``_sides`` calls "friction", and the walls ``Model`` gets as frictions."""
-    out = []
-    for d in range(case.ndim):
-        for k, end in enumerate(("lo", "hi")):
-            b = case.boundary(f"{SIDE_NAMES[d]}_{end}")
-            if b is not None and b.type == "no_slip" and getattr(b, "mu_wall", None) is not None:
-                out.append((d, k, f"{SIDE_NAMES[d]}_{end}", b))
-    return out
+    return [(d, k, name, b) for d, k, name, b in _each_side(case)
+            if b is not None and b.type == "no_slip" and getattr(b, "mu_wall", None) is not None]
 
 
 def has_coulomb_wall(case) -> bool:
@@ -77,28 +76,21 @@ def has_coulomb_wall(case) -> bool:
 
 def _moving_walls(case) -> tuple:
     """(axis, 0/1 for lo/hi, velocity per axis in m/s) of the no-slip walls given a velocity."""
-    out = []
-    for d in range(case.ndim):
-        for k, end in enumerate(("lo", "hi")):
-            b = case.boundary(f"{SIDE_NAMES[d]}_{end}")
-            if b is not None and b.type == "no_slip" and b.velocity is not None:
-                out.append((d, k, tuple(float(v) for v in b.velocity)))
-    return tuple(out)
+    return tuple((d, k, tuple(float(v) for v in b.velocity)) for d, k, _, b in _each_side(case)
+                 if b is not None and b.type == "no_slip" and b.velocity is not None)
 
 
 def _inlets(case, components) -> tuple[Inlet, ...]:
     out = []
-    for d in range(case.ndim):
-        for k, end in enumerate(("lo", "hi")):
-            b = case.boundary(f"{SIDE_NAMES[d]}_{end}")
-            if b is None or b.type != "inlet":
-                continue
-            tang = [a for a in range(case.ndim) if a != d]
-            out.append(Inlet(axis=d, side=k, component=components.index(b.component) - 1,
-                             speed=float(b.velocity), t_start=float(b.t_start),
-                             t_end=float(b.t_end) if b.t_end is not None else math.inf,
-                             range=tuple(b.range) if b.range is not None else None, tangent=tang[0],
-                             tangential=tuple(float(v) for v in b.tangential_velocity or ())))
+    for d, k, _, b in _each_side(case):
+        if b is None or b.type != "inlet":
+            continue
+        tang = [a for a in range(case.ndim) if a != d]
+        out.append(Inlet(axis=d, side=k, component=components.index(b.component) - 1,
+                         speed=float(b.velocity), t_start=float(b.t_start),
+                         t_end=float(b.t_end) if b.t_end is not None else math.inf,
+                         range=tuple(b.range) if b.range is not None else None, tangent=tang[0],
+                         tangential=tuple(float(v) for v in b.tangential_velocity or ())))
     return tuple(out)
 
 
@@ -272,7 +264,7 @@ def inlets_in_solids(case, grid: Grid, geom: Geometry) -> list[str]:
         area = np.broadcast_to(np.take(grid.face_area(inlet.axis), side, axis=inlet.axis), w.shape)
         share = float(np.sum(w * ff * area) / np.sum(w * area))
         if share < 1.0 - 1e-9:
-            out.append(f"{SIDE_NAMES[inlet.axis]}_{('lo', 'hi')[inlet.side]}: {100 * share:.0f} % of the inlet's "
+            out.append(f"{side_name(inlet.axis, inlet.side)}: {100 * share:.0f} % of the inlet's "
                        "window is open, the rest lies inside the solids")
     return out
 
@@ -346,14 +338,14 @@ def describe_case(case) -> dict[str, Any]:
     friction = [f"{name}: mu_wall {b.mu_wall:g} ({b.wall_law or 'coulomb'})" for _, _, name, b in walls]
     if friction:
         out["friction_walls"] = ", ".join(friction)
-    moving = [f"{SIDE_NAMES[d]}_{('lo', 'hi')[k]}: {list(v)} m/s" for d, k, v in _moving_walls(case)]
+    moving = [f"{side_name(d, k)}: {list(v)} m/s" for d, k, v in _moving_walls(case)]
     if moving:
         out["moving_walls"] = ", ".join(moving)
     inlets = []
     for i in _inlets(case, list(case.component_names)):
         end = "end" if math.isinf(i.t_end) else f"{i.t_end:g} s"
         tang = f", tangential {list(i.tangential)} m/s" if i.tangential else ""
-        inlets.append(f"{SIDE_NAMES[i.axis]}_{('lo', 'hi')[i.side]}: {case.component_names[i.component + 1]} "
+        inlets.append(f"{side_name(i.axis, i.side)}: {case.component_names[i.component + 1]} "
                       f"at {i.speed:g} m/s normal{tang}, {i.t_start:g} s to {end}")
     if inlets:
         out["inlets"] = "; ".join(inlets)
