@@ -237,6 +237,29 @@ def test_line_probe_profile():
     assert len(p.final_value) == 7 and p.final_value[0][0] == 0.0
 
 
+def test_gauge_and_extent_of_several_components_see_them_together():
+    """Fractions summed over the listed components. A slide layer lying on the water (water up
+    to 0.2137 m, slide from there to 0.2612 m): a gauge of ["water", "slide"] reads the slide's
+    top, a gauge of water alone the water's. A water column (x < 0.3) pushing a slide block
+    (0.3 < x < 0.6): the extent of both reaches the block's front, of water alone 0.3."""
+    X, Z = G2.mesh()
+    w = smeared(0.2137, Z, 2 * G2.dx[1])
+    f = {"alpha.water": w, "alpha.slide": smeared(0.2612, Z, 2 * G2.dx[1]) - w}
+    both = make_probe({"type": "gauge", "name": "g", "x": 0.3, "component": ["water", "slide"],
+                       "level": 0.2}, G2, COMPS)
+    water = make_probe({"type": "gauge", "name": "g", "x": 0.3, "level": 0.2}, G2, COMPS)
+    assert both.sample(f, 0.0)[0][1] == pytest.approx(0.2612 - 0.2, abs=1e-12)
+    assert water.sample(f, 0.0)[0][1] == pytest.approx(0.2137 - 0.2, abs=1e-12)
+    front = lambda x0: np.clip(0.5 + (x0 - X) / G2.dx[0], 0.0, 1.0)  # linear across x = x0
+    low = Z < 0.1
+    f = {"alpha.water": front(0.3) * low, "alpha.slide": (front(0.6) - front(0.3)) * low}
+    spec = {"type": "extent", "name": "e", "axis": "x", "at": G2.centers(1)[2]}
+    assert make_probe({**spec, "component": ["slide", "water"]}, G2, COMPS).sample(f, 0.0)[0][1] == \
+        pytest.approx(0.6, abs=1e-12)
+    assert make_probe({**spec, "component": "water"}, G2, COMPS).sample(f, 0.0)[0][1] == \
+        pytest.approx(0.3, abs=1e-12)
+
+
 # ---------------------------------------------------------------------------------- specs
 @pytest.mark.parametrize("spec,key", [
     ({"type": "point", "name": "a", "at": [0.5]}, "at"),
@@ -246,6 +269,9 @@ def test_line_probe_profile():
     ({"type": "gauge", "name": "g"}, "x"),
     ({"type": "gauge", "name": "g", "x": 0.5, "component": "oil"}, "component"),
     ({"type": "gauge", "name": "g", "x": 0.5, "level": "deep"}, "level"),
+    ({"type": "gauge", "name": "g", "x": 0.5, "component": ["water", "oil"]}, "component"),
+    ({"type": "gauge", "name": "g", "x": 0.5, "component": ["water", "water"]}, "component"),
+    ({"type": "extent", "name": "e", "component": [], "axis": "x"}, "component"),
     ({"type": "line", "name": "l", "start": [0, 0], "end": [1, 0.4], "n": 1}, "n"),
     ({"type": "extent", "name": "e", "component": "slide", "axis": "w"}, "axis"),
     ({"type": "extent", "name": "e", "component": "slide", "axis": "x", "mode": "mean"}, "mode"),

@@ -677,7 +677,8 @@ class GaugeProbe(_ProbeBase):
     """Wave gauge (III.31): highest point of ``component`` above ``x`` minus ``level``."""
     type: Literal["gauge"] = Field(description="gauge")
     x: float | Pair = Field(description="horizontal position: a number in 2D, [x, y] in 3D (m)")
-    component: str = Field("water", description="a material name")
+    component: str | StrList = Field("water", description="a material name, or a list of them (their fractions "
+                                                          "summed: the surface of water and slide together)")
     level: float = Field(0.0, description="reference level (m), e.g. the still-water depth h0")
     threshold: float = _THRESHOLD
     max_droplet_cells: int = Field(2, ge=0, description="integer >= 0: thicker wet runs above the body count")
@@ -702,7 +703,7 @@ class LineProbe(_ProbeBase):
 
 class ExtentProbe(_ProbeBase):
     type: Literal["extent"] = Field(description="extent")
-    component: str = Field(description="a material name")
+    component: str | StrList = Field(description="a material name, or a list of them (their fractions summed)")
     axis: Literal["x", "y", "z", "r"] = Field(description='"x", "z" (2D; "y" = "z"), "x", "y", "z" (3D), '
                                                           '"r", "z" (axisymmetric)')
     mode: Literal["max", "min"] = Field("max", description='"max" or "min"')
@@ -897,8 +898,14 @@ class Case(_Model):
                 raise _invalid(f"probe name {p.name!r} already used by probes.{seen[p.name]}", p.name,
                                "unique names", f"{base}.name")
             seen[p.name] = i
-            if hasattr(p, "component"):
+            if isinstance(getattr(p, "component", None), str):
                 need_material(p.component, f"{base}.component")
+            elif hasattr(p, "component"):
+                if not p.component or len(set(p.component)) != len(p.component):
+                    raise _invalid("needs distinct materials", list(p.component),
+                                   f"a material or a list of distinct ones from {allowed_mats}", f"{base}.component")
+                for j, c in enumerate(p.component):
+                    need_material(c, f"{base}.component.{j}")
             if isinstance(p, (PointProbe, LineProbe)):
                 for j, f in enumerate(p.fields or ()):
                     ok = f in PROBE_FIELDS[:-1] or (f.startswith("alpha.") and f[6:] in self.materials)

@@ -189,8 +189,20 @@ class Probe:
                              f"(have {sorted(fields)})")
         return np.asarray(fields[key], dtype=float)
 
+    def _alpha(self, fields: Mapping[str, Any], keys: Sequence[str]) -> np.ndarray:
+        """The summed fraction of the components named by keys (the set they occupy together)."""
+        a = self._get(fields, keys[0])
+        for k in keys[1:]:
+            a = a + self._get(fields, k)
+        return a
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r}, columns={self.columns})"
+
+
+def _alpha_keys(component: str | Sequence[str]) -> tuple[str, ...]:
+    names = (component,) if isinstance(component, str) else tuple(component)
+    return tuple(f"alpha.{c}" for c in names)
 
 
 class _FieldSampler(Probe):
@@ -278,7 +290,7 @@ class GaugeProbe(Probe):
         self.grid = grid
         self.x = tuple(float(c) for c in x)
         self.component = component
-        self.key = f"alpha.{component}"
+        self.keys = _alpha_keys(component)
         self.level = float(level)
         self.threshold = float(threshold)
         self.max_droplet_cells = int(max_droplet_cells)
@@ -310,7 +322,7 @@ class GaugeProbe(Probe):
         return float(self._zc[top] + (ak - thr) / (ak - an) * self._dz)
 
     def sample(self, fields, t):
-        eta = self.surface(self._get(fields, self.key)) - self.level
+        eta = self.surface(self._alpha(fields, self.keys)) - self.level
         self.final_value = eta
         return [[float(t), eta]]
 
@@ -323,7 +335,7 @@ class ExtentProbe(Probe):
         self.contiguous = bool(contiguous)
         self.grid = grid
         self.component = component
-        self.key = f"alpha.{component}"
+        self.keys = _alpha_keys(component)
         self.axis = int(axis)
         self.mode = mode
         self.threshold = float(threshold)
@@ -349,7 +361,7 @@ class ExtentProbe(Probe):
         return float(np.nanmax(pos) if self.mode == "max" else np.nanmin(pos))
 
     def sample(self, fields, t):
-        v = self.value(self._get(fields, self.key))
+        v = self.value(self._alpha(fields, self.keys))
         self.final_value = v
         return [[float(t), v]]
 
@@ -482,6 +494,19 @@ class _Spec:
         v = self.spec.get(key, default)
         if v is None:
             raise self.err(key, "is required")
+        return self._one_component(key, v)
+
+    def component_set(self, key="component", default=None):
+        """One component, or a list of them (their fractions summed: e.g. the surface of water
+        and slide together)."""
+        v = self.spec.get(key, default)
+        if isinstance(v, (list, tuple)):
+            if not v or len(set(v)) != len(v):
+                raise self.err(key, f"must be a component or a non-empty list of distinct components, got {list(v)!r}")
+            return tuple(self._one_component(key, c) for c in v)
+        return self.component(key, default)
+
+    def _one_component(self, key, v):
         if v not in self.components:
             raise self.err(key, f"must be one of the components {self.components}, got {v!r}")
         return v
@@ -551,10 +576,10 @@ def make_probe(spec: Mapping[str, Any], grid, components: list[str],
         mdc = spec.get("max_droplet_cells", 2)
         if isinstance(mdc, bool) or not isinstance(mdc, (int, np.integer)) or mdc < 0:
             raise s.err("max_droplet_cells", f"must be an integer >= 0, got {mdc!r}")
-        return GaugeProbe(name, grid, x, s.component(default="water"), s.number("level", 0.0),
+        return GaugeProbe(name, grid, x, s.component_set(default="water"), s.number("level", 0.0),
                           thr, int(mdc))
     if ptype == "extent":
-        comp = s.component()
+        comp = s.component_set()
         ax = spec.get("axis")
         axis = axis_index(grid, ax)
         if axis is None:
