@@ -378,6 +378,68 @@ def test_two_components_stirred_together_do_not_overlap():
     assert np.maximum(excess, 0.0).sum() / a0.sum() < 2e-4
 
 
+def _wavy_bed_channel(g, sub=64):
+    """A channel periodic in x over the cut-cell bed y = 0.2 + 0.08 sin(2 pi x) (open fractions
+    down to 0.0024), with the shear flow psi = (y - bed)(1 - y) that follows the bed: face
+    fluxes from the node streamfunction, so the divergence vanishes to round-off whatever the
+    fractions. Returns (open_frac, face_frac, u)."""
+    n, h = g.shape[0], g.dx[0]
+    bed = lambda x: 0.2 + 0.08 * np.sin(2 * np.pi * x)
+    of = fractions(g, lambda x, y: y > bed(x), sub=sub)
+    xn, yn = g.nodes(0), g.nodes(1)
+    xs = g.lo[0] + (np.arange(n * sub) + 0.5) * h / sub
+    ffx = np.clip((yn[1:][None, :] - bed(xn)[:, None]) / g.dx[1], 0.0, 1.0)
+    ffy = (yn[None, :] > bed(xs)[:, None]).reshape(n, sub, -1).mean(1)
+    X, Y = np.meshgrid(xn, yn, indexing="ij")
+    p = np.where(Y > bed(X), (Y - bed(X)) * (1.0 - Y), 0.0)
+    Q = (np.diff(p, axis=1), -np.diff(p, axis=0))
+    u = tuple(np.where(f > 0, q / (g.face_area(d) * np.where(f > 0, f, 1.0)), 0.0)
+              for d, (q, f) in enumerate(zip(Q, (ffx, ffy))))
+    return of, (ffx, ffy), u
+
+
+def test_periodic_transport_over_cut_cells_looks_the_same_from_any_seam():
+    """Water and a slide disk that straddles the seam x = 0 carried along a periodic channel
+    over a wavy cut-cell bed for 150 steps: shifting the whole set-up by 32 cells (the seam now
+    mid-channel) gives the same result shifted back, to round-off; each component keeps its
+    volume to 1e-13 and stays in [0, 1]. The redistributions that end a step used to run on the
+    ghost-extended grid, with the cells across the seam blocked (overlap) or with wrong outer
+    ghost layers (cut cells): 0.015 apart."""
+    from slidewave.numerics import vof_periodic
+
+    g = G64
+    of, ff, u = _wavy_bed_channel(g)
+    inside = lambda x, y: ((x - 0.05) ** 2 + (y - 0.55) ** 2 < 0.12 ** 2) | ((x - 1.05) ** 2 + (y - 0.55) ** 2 < 0.12 ** 2)
+    slide = fractions(g, inside, sub=64)
+    water = fractions(g, lambda x, y: (y < 0.5) & (y > 0.2 + 0.08 * np.sin(2 * np.pi * x)), sub=64)
+    a0 = np.stack([np.clip(water - slide, 0.0, 1.0), slide]) / np.where(of > 0, of, 1.0)
+    dt = 0.25 * g.dx[0] / max(np.abs(x).max() for x in u)
+    V = of * g.cell_volume
+
+    @jax.jit
+    def steps(a, u, of, ff):
+        body = lambda k, a: vof_periodic.advect(a, u, dt, g, k, (True, False), None, of, ff)[0]
+        return jax.lax.fori_loop(0, 150, body, a)
+
+    def cells(x, k):
+        return np.roll(x, k, axis=-2)
+
+    def faces(x, k):  # x faces: n unique ones, the last face is the first
+        r = np.roll(x[:-1], k, axis=0)
+        return np.concatenate([r, r[:1]])
+
+    out = {}
+    for k in (0, 32):
+        a = steps(jnp.asarray(cells(a0, k)), (jnp.asarray(faces(u[0], k)), jnp.asarray(cells(u[1], k))),
+                  jnp.asarray(cells(of, k)), (jnp.asarray(faces(ff[0], k)), jnp.asarray(cells(ff[1], k))))
+        out[k] = cells(np.asarray(a), -k)
+        for c in range(2):
+            assert abs((out[k][c] * V).sum() - (a0[c] * V).sum()) < 1e-13 * (a0[c] * V).sum()
+            check_bounded(out[k][c])
+    assert np.abs(out[32] - out[0]).max() < 1e-13, np.abs(out[32] - out[0]).max()
+    assert np.abs(out[0] - a0).max() > 0.5  # the disk has moved
+
+
 def test_two_complementary_components_keep_their_sum():
     # water below a tilted line, slide above, no background anywhere; a vortex with walls
     # (psi = 0 on the boundary): the two reconstructions are complementary, the sum stays 1

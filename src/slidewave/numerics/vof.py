@@ -302,12 +302,20 @@ def _sweep(c, cc, d, u, dt, grid: Grid, A, inv_v, inflow, method, live, cut=None
 # --------------------------------------------------------------------------------------------
 # small cut cells: conservative redistribution of what the step pushed out of [0, 1]
 # --------------------------------------------------------------------------------------------
-def _open_face_masks(A, grid: Grid):
-    """Per axis: 1 on the interior faces with an open aperture (face_shape(d) less its two ends)."""
+def _open_face_masks(A, grid: Grid, periodic=None, is_open=None):
+    """Per axis: 1 on the inner faces with an open aperture: the interior faces (face_shape(d)
+    less its two ends), or along a periodic axis the n faces k + 1/2 (the last one the seam,
+    open where both cells beside it are)."""
     out = []
     for d in range(grid.ndim):
         Ad = jnp.broadcast_to(jnp.asarray(A[d], jnp.float64), grid.face_shape(d))
-        out.append((Ad[_sl(grid.ndim, d, slice(1, -1))] > 0.0).astype(jnp.float64))
+        if periodic is not None and periodic[d]:
+            m = Ad[_sl(grid.ndim, d, slice(1, None))] > 0.0
+            if is_open is not None:  # the seam's A was formed from one side's cell only
+                m = m & is_open & jnp.roll(is_open, -1, axis=d)
+            out.append(m.astype(jnp.float64))
+        else:
+            out.append((Ad[_sl(grid.ndim, d, slice(1, -1))] > 0.0).astype(jnp.float64))
     return out
 
 
@@ -317,18 +325,37 @@ def _pad_axis(x, ax, lo, hi):
     return jnp.pad(x, w)
 
 
-def _neighbour_sum(x, masks, lead: int = 0):
+def _pairs(x, ax, per=False):
+    """The two cells beside each inner face along ax (see ``_open_face_masks``)."""
+    if per:
+        return x, jnp.roll(x, -1, axis=ax)
+    return _cells_lo_hi(x, ax)
+
+
+def _to_faces(T, ax, per=False):
+    """Inner-face values to a full face array: zero on the domain's ends, or along a periodic
+    axis the seam's value on both of them."""
+    if per:
+        return jnp.concatenate([T[_sl(T.ndim, ax, slice(-1, None))], T], axis=ax)
+    return _pad_axis(T, ax, 1, 1)
+
+
+def _neighbour_sum(x, masks, lead: int = 0, periodic=None):
     """Sum over each cell's face neighbours across open faces of the cell field x (``lead``
     leading axes before the grid's)."""
     tot = 0.0
     for d, m in enumerate(masks):
-        ax = d + lead
-        L, R = _cells_lo_hi(x, ax)  # the two cells beside each interior face
-        tot = tot + _pad_axis(m * R, ax, 0, 1) + _pad_axis(m * L, ax, 1, 0)
+        ax, per = d + lead, bool(periodic and periodic[d])
+        L, R = _pairs(x, ax, per)  # the two cells beside each inner face
+        # each cell gets R of the face above it and L of the face below it
+        if per:
+            tot = tot + m * R + jnp.roll(m * L, 1, axis=ax)
+        else:
+            tot = tot + _pad_axis(m * R, ax, 0, 1) + _pad_axis(m * L, ax, 1, 0)
     return tot
 
 
-def _redistribute(c, A, inv_v, grid: Grid):
+def _redistribute(c, A, inv_v, grid: Grid, periodic=None, is_open=None):
     """Move each cell's excess over 1 (and its deficit below 0) to (from) its face neighbours
     across open faces, as extra face fluxes, so that every component stays in [0, 1] and keeps
     its volume to round-off.
@@ -340,8 +367,9 @@ def _redistribute(c, A, inv_v, grid: Grid):
     proportion to their content c V; a neighbour shared by several such cells splits its room
     (content) evenly between them, so no neighbour is pushed out of [0, 1]. What the neighbours
     cannot take stays in place. Cells inside [0, 1] with no such neighbour are untouched
-    (bitwise). Returns (c_new, transfers): transfers[d] (face-shaped, m^3 or per-radian volume)
-    signed along +d."""
+    (bitwise). ``periodic``: per axis, whether its two ends are one seam (neighbours across it).
+    Returns (c_new, transfers): transfers[d] (face-shaped, m^3 or per-radian volume) signed
+    along +d."""
     f64 = jnp.float64
     V = jnp.where(inv_v > 0.0, 1.0 / jnp.where(inv_v > 0.0, inv_v, 1.0), 0.0)
     over = jnp.maximum(c - 1.0, 0.0) * V
@@ -349,24 +377,25 @@ def _redistribute(c, A, inv_v, grid: Grid):
     room = jnp.clip(1.0 - c, 0.0, 1.0) * V
     cont = jnp.clip(c, 0.0, 1.0) * V
     ndim = grid.ndim
-    masks = [m[None] for m in _open_face_masks(A, grid)]  # leading component axis
-    share_room = room / jnp.maximum(_neighbour_sum((over > 0.0).astype(f64), masks, 1), 1.0)
-    share_cont = cont / jnp.maximum(_neighbour_sum((under > 0.0).astype(f64), masks, 1), 1.0)
-    R, C = _neighbour_sum(share_room, masks, 1), _neighbour_sum(share_cont, masks, 1)
+    masks = [m[None] for m in _open_face_masks(A, grid, periodic, is_open)]  # leading component axis
+    nsum = partial(_neighbour_sum, masks=masks, lead=1, periodic=periodic)
+    share_room = room / jnp.maximum(nsum((over > 0.0).astype(f64)), 1.0)
+    share_cont = cont / jnp.maximum(nsum((under > 0.0).astype(f64)), 1.0)
+    R, C = nsum(share_room), nsum(share_cont)
     fo = jnp.where(R > 0.0, jnp.minimum(1.0, over / jnp.where(R > 0.0, R, 1.0)), 0.0)
     fu = jnp.where(C > 0.0, jnp.minimum(1.0, under / jnp.where(C > 0.0, C, 1.0)), 0.0)
     transfers, div = [], 0.0
     for d in range(ndim):
-        ax = d + 1
-        (foL, foR), (fuL, fuR), (srL, srR), (scL, scR) = (_cells_lo_hi(x, ax) for x in (fo, fu, share_room, share_cont))
-        T = _pad_axis(masks[d] * (foL * srR - foR * srL + fuR * scL - fuL * scR), ax, 1, 1)
+        ax, per = d + 1, bool(periodic and periodic[d])
+        (foL, foR), (fuL, fuR), (srL, srR), (scL, scR) = (_pairs(x, ax, per) for x in (fo, fu, share_room, share_cont))
+        T = _to_faces(masks[d] * (foL * srR - foR * srL + fuR * scL - fuL * scR), ax, per)
         transfers.append(T)
         T_lo, T_hi = _cells_lo_hi(T, ax)
         div = div + (T_hi - T_lo)
     return c - inv_v * div, transfers
 
 
-def _redistribute_sum(c, A, inv_v, grid: Grid, live=None):
+def _redistribute_sum(c, A, inv_v, grid: Grid, periodic=None, is_open=None):
     """Move each cell's excess of the components' sum over 1 to its face neighbours with room
     (1 - sum > 0), as extra face fluxes of every component in proportion to its share of the
     cell, so that the components no longer overlap there; each keeps its volume to round-off
@@ -379,8 +408,8 @@ def _redistribute_sum(c, A, inv_v, grid: Grid, live=None):
     plunging into water that drifts far: sums up to 2.0 (water and slide both full in one cell)
     in ``validation``-style inlet runs. The receiving neighbours are mostly the gaps the same
     overlap left behind (the total volume is fixed, so overlap elsewhere is a gap).
-    ``live``: optional cell mask; cells outside it (the periodic wrapper's ghost layers) neither
-    give nor take. Cells with sum <= 1 and no such neighbour are untouched (bitwise).
+    ``periodic`` as for ``_redistribute``. Cells with sum <= 1 and no such neighbour are
+    untouched (bitwise).
     Returns (c_new, transfers): transfers[d] of shape (m, *face_shape(d)), volume, signed along +d."""
     f64 = jnp.float64
     ndim = grid.ndim
@@ -389,27 +418,56 @@ def _redistribute_sum(c, A, inv_v, grid: Grid, live=None):
     tot = jnp.sum(c, axis=0)
     over = jnp.maximum(tot - 1.0, 0.0) * V
     room = jnp.clip(1.0 - tot, 0.0, 1.0) * V
-    if live is not None:
-        over, room = over * live, room * live
     share = jnp.where(tot > 0.0, c / jnp.where(tot > 0.0, tot, 1.0), 0.0)  # each component's part
-    masks = _open_face_masks(A, grid)
-    share_room = room / jnp.maximum(_neighbour_sum((over > 0.0).astype(f64), masks), 1.0)
-    R = _neighbour_sum(share_room, masks)
+    masks = _open_face_masks(A, grid, periodic, is_open)
+    nsum = partial(_neighbour_sum, masks=masks, periodic=periodic)
+    share_room = room / jnp.maximum(nsum((over > 0.0).astype(f64)), 1.0)
+    R = nsum(share_room)
     fo = jnp.where(R > 0.0, jnp.minimum(1.0, over / jnp.where(R > 0.0, R, 1.0)), 0.0)
     transfers, div = [], 0.0
     for d in range(ndim):
-        (foL, foR), (srL, srR) = _cells_lo_hi(fo, d), _cells_lo_hi(share_room, d)
-        shL, shR = _cells_lo_hi(share, d + 1)
-        T = _pad_axis(masks[d][None] * ((foL * srR)[None] * shL - (foR * srL)[None] * shR), d + 1, 1, 1)
+        per = bool(periodic and periodic[d])
+        (foL, foR), (srL, srR) = _pairs(fo, d, per), _pairs(share_room, d, per)
+        shL, shR = _pairs(share, d + 1, per)
+        T = _to_faces(masks[d][None] * ((foL * srR)[None] * shL - (foR * srL)[None] * shR), d + 1, per)
         transfers.append(T)
         T_lo, T_hi = _cells_lo_hi(T, d + 1)
         div = div + (T_hi - T_lo)
     return c - inv_v * div, transfers
 
 
-@partial(jax.jit, static_argnames=("grid", "method", "clip_tol"))
+def _finish(c, fluxes, A, inv_v, is_open, grid: Grid, clip_tol, periodic=None):
+    """After the sweeps: the redistributions (cut cells out of [0, 1], overlapping components)
+    with their transfers added to the face fluxes, then round-off clipping."""
+    if is_open is not None:
+        c, transfers = _redistribute(c, A, inv_v, grid, periodic, is_open)
+        fluxes = tuple(f + jnp.where(A[d] > 0.0, T / jnp.where(A[d] > 0.0, A[d], 1.0), 0.0)
+                       for d, (f, T) in enumerate(zip(fluxes, transfers)))
+    if c.shape[0] > 1:  # several components: undo their overlap where it formed
+        c, transfers = _redistribute_sum(c, A, inv_v, grid, periodic, is_open)
+        fluxes = tuple(f + jnp.where(A[d] > 0.0, T / jnp.where(A[d] > 0.0, A[d], 1.0), 0.0)
+                       for d, (f, T) in enumerate(zip(fluxes, transfers)))
+    c = jnp.where((c < 0.0) & (c > -clip_tol), 0.0, c)
+    c = jnp.where((c > 1.0) & (c < 1.0 + clip_tol), 1.0, c)
+    return c, fluxes
+
+
+@partial(jax.jit, static_argnames=("grid", "periodic", "clip_tol"))
+def finish_periodic(c, fluxes, grid: Grid, periodic: tuple, open_frac=None, face_frac=None, *,
+                    clip_tol=CLIP_TOL):
+    """The end of :func:`advect_vof` (``finish=False``) on a grid with periodic axes: the
+    redistributions see the neighbours across each seam, as ``vof_periodic`` needs (on its
+    ghost-extended grid the outer ghost layers are wrong by then, and cutting them off would
+    lose or gain what moved into them). Same returns as ``advect_vof``."""
+    A, inv_v, is_open, _ = _geometry(grid, open_frac, face_frac)
+    if is_open is not None:
+        inv_v = inv_v[None]
+    return _finish(c, tuple(fluxes), A, inv_v, is_open, grid, clip_tol, periodic)
+
+
+@partial(jax.jit, static_argnames=("grid", "method", "clip_tol", "finish"))
 def advect_vof(alpha, u, dt, grid: Grid, step, inflow=None, open_frac=None, face_frac=None, *,
-               method="myc", clip_tol=CLIP_TOL, live_cells=None):
+               method="myc", clip_tol=CLIP_TOL, finish=True):
     """Advance the advected components' volume fractions by one time step.
 
     alpha: (m, *grid.shape) volume fractions of the m advected components (fraction of the
@@ -425,8 +483,8 @@ def advect_vof(alpha, u, dt, grid: Grid, step, inflow=None, open_frac=None, face
         face_shape(d)); default all ones.
     method: interface normal, "myc" (mixed Youngs-centred, default) or "youngs".
     clip_tol: excursions outside [0, 1] up to this size are set to the bound (round-off).
-    live_cells: optional cell mask (grid.shape) of the cells the redistributions may move
-        volume between (``vof_periodic`` excludes its ghost layers); default all.
+    finish: False leaves out the redistributions and the clipping, for ``vof_periodic``, which
+        applies them (:func:`finish_periodic`) on the grid without its ghost layers.
 
     Returns (alpha_new, flux): flux[d] of shape (m, *grid.face_shape(d)) is the volume of each
     component that crossed each face during dt per unit (open) face area (m), signed along +d;
@@ -459,14 +517,6 @@ def advect_vof(alpha, u, dt, grid: Grid, step, inflow=None, open_frac=None, face
 
     fwd = tuple(range(grid.ndim))
     c, fluxes = jax.lax.cond(jnp.asarray(step) % 2 == 0, lambda: run(fwd), lambda: run(fwd[::-1]))
-    if cut is not None:
-        c, transfers = _redistribute(c, A, inv_v, grid)
-        fluxes = tuple(f + jnp.where(A[d] > 0.0, T / jnp.where(A[d] > 0.0, A[d], 1.0), 0.0)
-                       for d, (f, T) in enumerate(zip(fluxes, transfers)))
-    if alpha.shape[0] > 1:  # several components: undo their overlap where it formed
-        c, transfers = _redistribute_sum(c, A, inv_v, grid, live_cells)
-        fluxes = tuple(f + jnp.where(A[d] > 0.0, T / jnp.where(A[d] > 0.0, A[d], 1.0), 0.0)
-                       for d, (f, T) in enumerate(zip(fluxes, transfers)))
-    c = jnp.where((c < 0.0) & (c > -clip_tol), 0.0, c)
-    c = jnp.where((c > 1.0) & (c < 1.0 + clip_tol), 1.0, c)
-    return c, fluxes
+    if not finish:
+        return c, fluxes
+    return _finish(c, fluxes, A, inv_v, is_open, grid, clip_tol)

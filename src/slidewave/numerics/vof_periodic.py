@@ -4,8 +4,11 @@ Along each periodic axis the fields are extended by ``GHOST`` wrapped cells on b
 the ordinary (walled) transport runs on the extended grid; the interior is cut out again. A
 direction-split step needs the donor strip and the 3-point normal stencil to be right for every
 interior cell in each of its ndim sweeps, and errors from the extended grid's closed ends
-reach two cells per sweep (donor cell plus its normal stencil), so 4 layers cover 3D; the two seam faces see identical data
-and get identical fluxes, so volume is conserved to round-off as without periodicity.
+reach two cells per sweep (donor cell plus its normal stencil), so 4 layers cover 3D; the two
+seam faces see identical data and get identical fluxes, so volume is conserved to round-off as
+without periodicity. The redistributions that end a step (cut cells pushed out of [0, 1],
+overlapping components) reach further, so they run afterwards on the grid itself with the
+neighbours across each seam (``vof.finish_periodic``).
 """
 from __future__ import annotations
 
@@ -14,7 +17,7 @@ import numpy as np
 
 from ..grid.mac import Grid
 from . import stencil as st
-from .vof import advect_vof
+from .vof import advect_vof, finish_periodic
 
 GHOST = 4  # one sweep reaches two cells (donor + 3-point normal stencil); ndim + 1 layers for 3D
 
@@ -70,16 +73,8 @@ def advect(alpha, u, dt, grid: Grid, step, periodic: tuple, inflow=None, open_fr
                     ax = (d if d < k else d - 1) + 1
                     inflow[k] = tuple(None if x is None else _wrap_cells(jnp.asarray(x), ax, g) for x in inflow[k])
     ext = Grid(tuple(shape), tuple(lo), tuple(hi), grid.axisymmetric)
-    # the redistribution of overlapping components must not move volume into the ghost layers,
-    # which are cut off below
-    live = np.ones(ext.shape)
-    for d in range(nd):
-        if periodic[d]:
-            live[st.sl(nd, d, slice(0, g))] = 0.0
-            live[st.sl(nd, d, slice(-g, None))] = 0.0
     a_new, flux = advect_vof(a, tuple(uu), dt, ext, step, inflow=tuple(inflow) if inflow is not None else None,
-                             open_frac=of, face_frac=tuple(ff) if ff is not None else None,
-                             live_cells=jnp.asarray(live) if alpha.shape[0] > 1 else None)
+                             open_frac=of, face_frac=tuple(ff) if ff is not None else None, finish=False)
     flux = list(flux)
     for d in range(nd):
         if not periodic[d]:
@@ -92,4 +87,6 @@ def advect(alpha, u, dt, grid: Grid, step, periodic: tuple, inflow=None, open_fr
                 flux[k] = f[st.sl(f.ndim, d + 1, slice(g, g + n + 1))]
             else:
                 flux[k] = f[st.sl(f.ndim, d + 1, slice(g, g + n))]
-    return a_new, tuple(flux)
+    # the redistributions on the real grid, across the seams: the outer ghost layers are wrong
+    # by now, and what moved into them would be cut off
+    return finish_periodic(a_new, tuple(flux), grid, tuple(bool(p) for p in periodic), open_frac, face_frac)
