@@ -25,8 +25,9 @@ OTHER = {"Martin & Moyce 1952, a = 1.125 in": "martin_moyce_1952_a1125.csv", "Ko
 OTHER = {k: np.loadtxt(HERE / "data" / f, delimiter=",", comments="#", skiprows=4) for k, f in OTHER.items()}
 
 
-def front(out: Path):
-    d = np.loadtxt(out / "probes" / "front.csv", delimiter=",", skiprows=1)
+def front(out: Path, name: str = "front"):
+    d = np.loadtxt(out / "probes" / f"{name}.csv", delimiter=",", skiprows=1)
+    d = d[np.isfinite(d[:, 1])]  # a probe above the surge reads NaN before it arrives
     return d[:, 0] * np.sqrt(2 * G / A), d[:, 1] / A
 
 
@@ -42,6 +43,18 @@ def energy_ratio(out: Path, t_from=0.1, t_to=0.25):
 def errors(T, Z, data=MM):
     sel = (data[:, 0] > 0) & (data[:, 0] < T.max()) & (data[:, 1] < 6.5)  # before the front reaches the wall at Z = 7
     return data[sel], np.interp(data[sel, 0], T, Z) / data[sel, 1] - 1
+
+
+# the front also measured where the surge is this deep (m; 0.05 a and 0.1 a): the simulated tip is
+# a thin wedge, and the experiments' photographs need not have caught it
+HEIGHTS = (0.003, 0.006)
+
+
+def height_probes(case_path: Path) -> list[str]:
+    """Overrides adding one extent probe per height, named front_3mm, front_6mm."""
+    n = len(load_case(case_path).probes)
+    return [f'probes.{n + i}={{name="front_{1e3 * h:.0f}mm", type="extent", component="water", axis="x", at={h}}}'
+            for i, h in enumerate(HEIGHTS)]
 
 
 # modelling choices that could slow or speed the front, tried on the middle grid
@@ -67,7 +80,8 @@ def main(quick: bool = False):
     results = {}
     for nx, nz in grids:
         out = runs / f"dam_break_{nx}x{nz}"
-        case = load_case(examples_dir() / "dam_break.toml", [f"domain.cells=[{nx},{nz}]"])
+        case = load_case(examples_dir() / "dam_break.toml",
+                         [f"domain.cells=[{nx},{nz}]", *height_probes(examples_dir() / "dam_break.toml")])
         s = run_case(case, out, progress=False)
         results[f"{nx}x{nz}"] = (out, s)
     # 3D, 4 cells... 8 cells across with free-slip side walls: must match 2D on the mid plane
@@ -113,6 +127,24 @@ def main(quick: bool = False):
                   f"(t = {1e3 * dT / np.sqrt(2 * G / A):.1f} ms) leaves {100 * err.min():+.1f} ... "
                   f"{100 * err.max():+.1f} %" + (": a delayed release alone does not close the gap to 5 %, the "
                   "simulated front is also faster late in the run." if worst > 0.05 else ".")]
+    lines += ["", "The front measured where the surge is a given depth above the floor (extent probes at that "
+                  "height), against Martin & Moyce at the same times:"]
+    for key, (out, _) in results.items():
+        if float(key.split("x")[1]) < 40:  # the first cell centre is above 3 mm
+            continue
+        parts = []
+        for h in HEIGHTS:
+            e = errors(*front(out, f"front_{1e3 * h:.0f}mm"))[1]
+            parts.append(f"z = {1e3 * h:.0f} mm ({h / A:.2f} a): {' '.join(f'{100 * x:+.1f}' for x in e)} %")
+        lines.append(f"- {key}: " + "; ".join(parts))
+    # the finest grid (the last) at the largest height
+    worst_h = float(np.max(np.abs(errors(*front(out, f"front_{1e3 * HEIGHTS[-1]:.0f}mm"))[1])))
+    lines += ["", "The simulated tip is a wedge a few mm thin: measured higher up, the front is closer to the "
+                  "experiment, but still " + (f"up to {100 * worst_h:.1f} % ahead at {1e3 * HEIGHTS[-1]:.0f} mm. "
+                                              if worst_h > 0.05 else "within 5 %. ") +
+              "Which part of the surge Martin & Moyce's photographs recorded as the front is not in their "
+              "digitised data; this is a sensitivity of the comparison, not a fit, and the must-show above keeps "
+              "the tip (alpha = 0.5 on the floor)."]
     mid = "64x24" if quick else "128x48"
     base = errors(*front(results[mid][0]))[1]
     lines += ["", f"Sensitivity on {mid} (front error against Martin & Moyce at the same times; baseline "
