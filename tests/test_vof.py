@@ -346,22 +346,23 @@ def test_two_components_in_rotation():
         check_bounded(a[k])
     # independent reconstructions overlap where the two components and the background meet
     # (the block corners); the overlap's redistribution takes most of it back (documented in
-    # vof.py): measured max(sum - 1) 0.039 in 2 cells, excess 6.9e-5 of the volume (without
-    # it 0.27 in 6 cells, 7e-4)
+    # vof.py): measured max(sum - 1) 0.002, no cell above 0.01, excess 3.9e-5 of the volume
+    # (0.039 in 2 cells, 6.9e-5 with the neighbours' room only; 0.27 in 6 cells, 7e-4 without)
     excess = a.sum(0) - 1.0
     ex_vol = np.maximum(excess, 0.0).sum() / a0.sum()
     print(f"two components: max(sum - 1) = {excess.max():.3f}, cells > 0.01: "
           f"{(excess > 0.01).sum()}, excess volume / components' volume = {ex_vol:.2e}")
-    assert (excess > 0.01).sum() <= 4 and ex_vol < 2e-4 and excess.max() < 0.1
+    assert (excess > 0.01).sum() == 0 and ex_vol < 5e-5 and excess.max() < 0.01
 
 
 def test_two_components_stirred_together_do_not_overlap():
     """A disk of slide straddling a water layer's surface, wound up by the single vortex
     psi = sin^2(pi x) sin^2(pi y) / pi for 500 steps (t = 2.3): the mixed cells of the two
-    components are where their independent reconstructions overlap. With the overlap handed to
-    neighbours with room: max(sum - 1) = 0.026, 6 cells above 0.01, excess 7.1e-5 of the
-    components' volume; without, 0.53, 16 cells and 1.0e-3. Each component still keeps its
-    volume to round-off and stays in [0, 1]."""
+    components are where their independent reconstructions overlap. With the overlap handed on
+    through full neighbours to room: max(sum - 1) = 0.0010, no cell above 0.01, excess 8.3e-6
+    of the components' volume; to neighbours with room only, 0.026, 6 cells, 7.1e-5; without,
+    0.53, 16 cells and 1.0e-3. Each component still keeps its volume to round-off and stays in
+    [0, 1]."""
     g = G64
     disk = lambda x, y: (x - 0.5) ** 2 + (y - 0.5) ** 2 < 0.15 ** 2
     slide = fractions(g, disk)
@@ -374,8 +375,8 @@ def test_two_components_stirred_together_do_not_overlap():
         assert abs(volume(a[k], g) - volume(a0[k], g)) < 1e-12 * volume(a0[k], g)
         check_bounded(a[k])
     excess = a.sum(0) - 1.0
-    assert excess.max() < 0.1
-    assert np.maximum(excess, 0.0).sum() / a0.sum() < 2e-4
+    assert excess.max() < 0.005 and (excess > 0.01).sum() == 0
+    assert np.maximum(excess, 0.0).sum() / a0.sum() < 2e-5
 
 
 def _wavy_bed_channel(g, sub=64):
@@ -438,6 +439,39 @@ def test_periodic_transport_over_cut_cells_looks_the_same_from_any_seam():
             check_bounded(out[k][c])
     assert np.abs(out[32] - out[0]).max() < 1e-13, np.abs(out[32] - out[0]).max()
     assert np.abs(out[0] - a0).max() > 0.5  # the disk has moved
+
+
+@pytest.mark.parametrize("periodic", [None, (True, False)], ids=["walls", "periodic_x"])
+def test_overlap_redistribution_keeps_each_component_bounded_and_conserved(periodic):
+    """The end of a step on random overlapping fractions of three components (sums from 0 to
+    1.6) in random cut cells (open fractions 0.05 ... 1, some faces closed): every component
+    stays in [0, 1] and keeps its volume to round-off, the returned fluxes reproduce the
+    update, and most of the excess is gone: measured 0.089 of it left, either way (the
+    neighbours' room alone leaves 0.217)."""
+    from slidewave.numerics import vof
+
+    g = Grid((16, 16), (0.0, 0.0), (1.0, 1.0))
+    rng = np.random.default_rng(7)
+    c = rng.uniform(0.0, 0.55, (3,) + g.shape) * (rng.uniform(size=g.shape) < 0.7)[None]
+    c[:, 4:9, 4:9] = rng.uniform(0.3, 0.53, (3, 5, 5))  # a block with sums 0.9 ... 1.6, no room inside
+    of = rng.uniform(0.05, 1.0, g.shape)
+    ff = tuple(np.where(rng.uniform(size=g.face_shape(d)) < 0.1, 0.0, rng.uniform(0.05, 1.0, g.face_shape(d)))
+               for d in range(2))
+    if periodic:  # the seam's two faces are one
+        ff[0][-1] = ff[0][0]
+    A, inv_v, is_open, _ = vof._geometry(g, jnp.asarray(of), tuple(jnp.asarray(f) for f in ff))
+    zero = tuple(jnp.zeros((3,) + g.face_shape(d)) for d in range(2))
+    out, flux = vof._finish(jnp.asarray(c), zero, A, inv_v[None], is_open, g, vof.CLIP_TOL, periodic)
+    out = np.asarray(out)
+    V = g.cell_volume * of
+    for k in range(3):
+        assert out[k].min() >= -1e-12 and out[k].max() <= 1 + 1e-12
+        assert abs((out[k] * V).sum() - (c[k] * V).sum()) < 1e-13 * (c[k] * V).sum()
+    div = sum(np.diff(np.asarray(flux[d]) * np.asarray(A[d]), axis=d + 1) for d in range(2))
+    assert np.abs(out - (c - div / V)).max() < 1e-12
+    excess = lambda a: (np.maximum(a.sum(0) - 1.0, 0.0) * V).sum()
+    print(f"excess left: {excess(out) / excess(c):.3f}")
+    assert excess(out) < 0.15 * excess(c)
 
 
 def test_two_complementary_components_keep_their_sum():

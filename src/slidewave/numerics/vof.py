@@ -43,14 +43,16 @@ complementary and the sum stays 1; at triple points (component / component / bac
 the corners of a slide block resting on water) and in cells where the two are mixed (a slide
 breaking up in water) the strips of both can overlap or leave a gap. What a step leaves above a
 sum of 1 is handed to the face neighbours with room, every component in proportion to its
-share (``_redistribute_sum``; conservative, bounded, a no-op where nothing overlaps). Measured
-with it (tests/test_vof.py, 64^2): block on a water layer, half a revolution, max(sum - 1) =
-0.039 in 2 cells with sum - 1 > 0.01, excess volume 6.9e-5 of the components' volume (0.27, 6
-cells, 7e-4 without); a slide disk stirred into a water layer by a single vortex, 500 steps,
-0.026, 6 cells, 7.1e-5 (0.53, 16 cells, 1.0e-3 without); a 0.04 m^2 slide entering water down
-a 30 deg slope through an inlet (320x80, t = 1.2 s), 1.23, 21 cells, 1.3e-4 m^2 (1.97, 224
-cells, 5.3e-3 m^2, 13 % of the slide, without). What remains sits in mixed cells whose
-neighbours are full. Nothing is clipped or renormalised (that would break each component's
+share (``_redistribute_sum``; conservative, bounded, a no-op where nothing overlaps); what is
+left, in cells whose neighbours are full, is then passed through those neighbours to room one
+cell further, ``SPREAD_PASSES`` times (``_spread_sum``, each followed by ``_redistribute_sum``).
+Measured (tests/test_vof.py, 64^2): block on a water layer, half a revolution, max(sum - 1) =
+0.002, no cell with sum - 1 > 0.01, excess volume 3.9e-5 of the components' volume (0.039, 2
+cells, 6.9e-5 with the neighbours' room only; 0.27, 6 cells, 7e-4 without either); a slide
+disk stirred into a water layer by a single vortex, 500 steps, 0.0010, 0 cells, 8.3e-6 (0.026,
+6 cells, 7.1e-5; 0.53, 16 cells, 1.0e-3); ``examples/inlet_slide.toml`` (320x80, t = 1.2 s),
+max sum 1.001, 0 cells above 1.01, 2.2e-6 m^2 of overlap (1.058, 14 cells, 4.6e-5 m^2 with
+the neighbours' room only). Nothing is clipped or renormalised (that would break each component's
 conservation); callers that need the background fraction should use max(0, 1 - sum(alpha)) or
 renormalise for the material properties only.
 
@@ -384,13 +386,30 @@ def _redistribute(c, A, inv_v, grid: Grid, periodic=None, is_open=None):
     R, C = nsum(share_room), nsum(share_cont)
     fo = jnp.where(R > 0.0, jnp.minimum(1.0, over / jnp.where(R > 0.0, R, 1.0)), 0.0)
     fu = jnp.where(C > 0.0, jnp.minimum(1.0, under / jnp.where(C > 0.0, C, 1.0)), 0.0)
-    transfers, div = [], 0.0
+    transfers = []
     for d in range(ndim):
         ax, per = d + 1, bool(periodic and periodic[d])
         (foL, foR), (fuL, fuR), (srL, srR), (scL, scR) = (_pairs(x, ax, per) for x in (fo, fu, share_room, share_cont))
-        T = _to_faces(masks[d] * (foL * srR - foR * srL + fuR * scL - fuL * scR), ax, per)
-        transfers.append(T)
-        T_lo, T_hi = _cells_lo_hi(T, ax)
+        transfers.append(_to_faces(masks[d] * (foL * srR - foR * srL + fuR * scL - fuL * scR), ax, per))
+    return _apply(c, inv_v, transfers)
+
+
+def _sum_parts(c, inv_v):
+    """(V, tot, over, share): each cell's open volume, the components' sum, its excess over 1
+    as a volume, and each component's part of the sum."""
+    inv = jnp.broadcast_to(jnp.asarray(inv_v, jnp.float64), c.shape)[0]
+    V = jnp.where(inv > 0.0, 1.0 / jnp.where(inv > 0.0, inv, 1.0), 0.0)
+    tot = jnp.sum(c, axis=0)
+    over = jnp.maximum(tot - 1.0, 0.0) * V
+    share = jnp.where(tot > 0.0, c / jnp.where(tot > 0.0, tot, 1.0), 0.0)
+    return V, tot, over, share
+
+
+def _apply(c, inv_v, transfers):
+    """(c after the face transfers (volumes, signed along +d, leading component axis), transfers)."""
+    div = 0.0
+    for d, T in enumerate(transfers):
+        T_lo, T_hi = _cells_lo_hi(T, d + 1)
         div = div + (T_hi - T_lo)
     return c - inv_v * div, transfers
 
@@ -412,41 +431,67 @@ def _redistribute_sum(c, A, inv_v, grid: Grid, periodic=None, is_open=None):
     untouched (bitwise).
     Returns (c_new, transfers): transfers[d] of shape (m, *face_shape(d)), volume, signed along +d."""
     f64 = jnp.float64
-    ndim = grid.ndim
-    inv = jnp.broadcast_to(jnp.asarray(inv_v, f64), c.shape)[0]
-    V = jnp.where(inv > 0.0, 1.0 / jnp.where(inv > 0.0, inv, 1.0), 0.0)
-    tot = jnp.sum(c, axis=0)
-    over = jnp.maximum(tot - 1.0, 0.0) * V
+    V, tot, over, share = _sum_parts(c, inv_v)
     room = jnp.clip(1.0 - tot, 0.0, 1.0) * V
-    share = jnp.where(tot > 0.0, c / jnp.where(tot > 0.0, tot, 1.0), 0.0)  # each component's part
     masks = _open_face_masks(A, grid, periodic, is_open)
     nsum = partial(_neighbour_sum, masks=masks, periodic=periodic)
     share_room = room / jnp.maximum(nsum((over > 0.0).astype(f64)), 1.0)
     R = nsum(share_room)
     fo = jnp.where(R > 0.0, jnp.minimum(1.0, over / jnp.where(R > 0.0, R, 1.0)), 0.0)
-    transfers, div = [], 0.0
-    for d in range(ndim):
+    transfers = []
+    for d in range(grid.ndim):
         per = bool(periodic and periodic[d])
         (foL, foR), (srL, srR) = _pairs(fo, d, per), _pairs(share_room, d, per)
         shL, shR = _pairs(share, d + 1, per)
-        T = _to_faces(masks[d][None] * ((foL * srR)[None] * shL - (foR * srL)[None] * shR), d + 1, per)
-        transfers.append(T)
-        T_lo, T_hi = _cells_lo_hi(T, d + 1)
-        div = div + (T_hi - T_lo)
-    return c - inv_v * div, transfers
+        transfers.append(_to_faces(masks[d][None] * ((foL * srR)[None] * shL - (foR * srL)[None] * shR), d + 1, per))
+    return _apply(c, inv_v, transfers)
+
+
+def _spread_sum(c, A, inv_v, grid: Grid, periodic=None, is_open=None):
+    """Hand every cell's excess of the components' sum over 1 to all its open face neighbours
+    in proportion to their volume, room or not (each component by its share, but no more of it
+    than the neighbour's room for that component, split between the cells that push into it):
+    what a full neighbour gets it passes on in the next ``_redistribute_sum``, so the excess
+    travels through full cells to room further away. Every component stays in [0, 1] and keeps
+    its volume."""
+    f64 = jnp.float64
+    V, _, over, share = _sum_parts(c, inv_v)
+    masks = _open_face_masks(A, grid, periodic, is_open)
+    nsum = partial(_neighbour_sum, masks=masks, periodic=periodic)
+    W = nsum(V)  # the open volume around each cell
+    go = jnp.where(W > 0.0, over / jnp.where(W > 0.0, W, 1.0), 0.0)  # per unit receiving volume
+    room_k = jnp.clip(1.0 - c, 0.0, 1.0) * V[None] / jnp.maximum(nsum((over > 0.0).astype(f64)), 1.0)[None]
+    transfers = []
+    for d in range(grid.ndim):
+        per = bool(periodic and periodic[d])
+        (gL, gR), (VL, VR) = _pairs(go, d, per), _pairs(V, d, per)
+        (shL, shR), (rL, rR) = _pairs(share, d + 1, per), _pairs(room_k, d + 1, per)
+        up = jnp.minimum((gL * VR)[None] * shL, rR)  # low cell to high cell
+        down = jnp.minimum((gR * VL)[None] * shR, rL)
+        transfers.append(_to_faces(masks[d][None] * (up - down), d + 1, per))
+    return _apply(c, inv_v, transfers)
+
+
+SPREAD_PASSES = 2
+
+
+def _add_transfers(fluxes, transfers, A):
+    """Face fluxes (per unit open face area) plus a redistribution's transfers (volumes)."""
+    return tuple(f + jnp.where(A[d] > 0.0, T / jnp.where(A[d] > 0.0, A[d], 1.0), 0.0)
+                 for d, (f, T) in enumerate(zip(fluxes, transfers)))
 
 
 def _finish(c, fluxes, A, inv_v, is_open, grid: Grid, clip_tol, periodic=None):
     """After the sweeps: the redistributions (cut cells out of [0, 1], overlapping components)
     with their transfers added to the face fluxes, then round-off clipping."""
+    passes = []
     if is_open is not None:
-        c, transfers = _redistribute(c, A, inv_v, grid, periodic, is_open)
-        fluxes = tuple(f + jnp.where(A[d] > 0.0, T / jnp.where(A[d] > 0.0, A[d], 1.0), 0.0)
-                       for d, (f, T) in enumerate(zip(fluxes, transfers)))
+        passes.append(_redistribute)
     if c.shape[0] > 1:  # several components: undo their overlap where it formed
-        c, transfers = _redistribute_sum(c, A, inv_v, grid, periodic, is_open)
-        fluxes = tuple(f + jnp.where(A[d] > 0.0, T / jnp.where(A[d] > 0.0, A[d], 1.0), 0.0)
-                       for d, (f, T) in enumerate(zip(fluxes, transfers)))
+        passes += [_redistribute_sum] + [_spread_sum, _redistribute_sum] * SPREAD_PASSES
+    for fn in passes:
+        c, transfers = fn(c, A, inv_v, grid, periodic, is_open)
+        fluxes = _add_transfers(fluxes, transfers, A)
     c = jnp.where((c < 0.0) & (c > -clip_tol), 0.0, c)
     c = jnp.where((c > 1.0) & (c < 1.0 + clip_tol), 1.0, c)
     return c, fluxes
