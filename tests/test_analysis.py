@@ -357,3 +357,41 @@ def test_slide_velocity_gradient_is_one_sided_at_the_surface():
         full = jnp.ones(grid.shape)
         np.testing.assert_allclose(np.asarray(slide_velocity_gradient(grid, sides, u, full)),
                                    np.asarray(velocity_gradient(grid, sides, u)), rtol=0, atol=1e-12)
+
+
+# ---------------------------------------------------------------------------------- waves
+def test_first_crest_is_the_first_maximum_that_stands_out_of_its_window():
+    """III.3.3: ripples of 0.02 m peak to trough before the wave do not count (below the 0.04 m
+    rise), the first crest does although a larger one follows; a dry gauge (NaN) is skipped."""
+    from slidewave.analysis.waves import first_crest
+
+    t = np.arange(0.0, 3.0, 1e-3)
+    eta = 0.08 * np.exp(-(((t - 1.2) / 0.1) ** 2)) + 0.12 * np.exp(-(((t - 2.2) / 0.1) ** 2))
+    eta += np.where(t < 0.8, 0.01 * np.sin(2 * np.pi * 5 * t), 0.0)
+    a, ta = first_crest(t, eta)
+    assert a == pytest.approx(0.08, abs=1e-12) and ta == pytest.approx(1.2, abs=1e-9)
+    wet = eta.copy()
+    wet[:300] = np.nan
+    assert first_crest(t, wet) == (a, ta)
+    assert np.isnan(first_crest(t, eta, rise=0.2)[0])
+    assert first_crest(t, eta, rise=0.1) == pytest.approx((0.12, 2.2), abs=1e-9)
+
+
+def test_impulse_parameters_and_crest_scaling_follow_the_thesis_definitions():
+    """III.13-III.16 for an inlet of s = 0.04 m, v = 2 m/s, dt = 0.5 s into h0 = 0.3 m (the
+    inlet_slide example, one of the runs of Table III.5): M is the inflow's volume per width
+    s v dt over h0^2; the fits III.34-III.38 have the thesis' prefactors and powers."""
+    from slidewave.analysis.waves import crest_scaling, impulse_parameters
+
+    p = impulse_parameters(0.04, 2.0, 0.5, 0.3)
+    assert p["F"] == pytest.approx(2.0 / np.sqrt(9.81 * 0.3), rel=1e-14)
+    assert p["S"] == pytest.approx(0.04 / 0.3, rel=1e-14)
+    assert p["dT"] == pytest.approx(0.5 * np.sqrt(9.81 / 0.3), rel=1e-14)
+    assert p["M"] == pytest.approx(0.04 * 2.0 * 0.5 / 0.3 ** 2, rel=1e-14)
+    one = crest_scaling(1.0, 1.0, 1.0, 1.0, 0.0)
+    assert one == pytest.approx({"A_M1": 0.45, "A_M2": 1.3, "A_M2.2": 1.0, "A_M3": 0.83, "A_M4": 0.89}, rel=1e-14)
+    two = crest_scaling(2.0, 1.0, 1.0, 1.0, 60.0)
+    assert two["A_M2"] == pytest.approx(1.3 * 2 ** 1.25, rel=1e-14)
+    assert two["A_M4"] == pytest.approx(0.89 * 2 ** 0.8 * 0.5 ** 0.57, rel=1e-14)
+    with pytest.raises(ValueError, match="must be positive"):
+        impulse_parameters(0.04, 2.0, 0.0, 0.3)
