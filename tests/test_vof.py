@@ -474,6 +474,45 @@ def test_overlap_redistribution_keeps_each_component_bounded_and_conserved(perio
     assert excess(out) < 0.15 * excess(c)
 
 
+def test_periodic_end_of_step_sees_no_seam_in_3d():
+    """The redistributions of ``vof.finish_periodic`` on random overlapping fractions of two
+    components in random cut cells of a 3D grid periodic in x and y: rolling the input by (5, 3)
+    cells rolls the output (the seams are like any other face), volumes are kept to round-off
+    and every component stays in [0, 1]."""
+    from slidewave.numerics import vof
+
+    g = Grid((12, 8, 8), (0.0, 0.0, 0.0), (1.5, 1.0, 1.0))
+    rng = np.random.default_rng(3)
+    c = rng.uniform(0.0, 0.8, (2,) + g.shape) * (rng.uniform(size=g.shape) < 0.8)[None]
+    of = rng.uniform(0.05, 1.0, g.shape)
+    ff = [rng.uniform(0.05, 1.0, g.face_shape(d)) for d in range(3)]
+    for d in range(2):  # periodic: the last face is the first
+        ff[d][(slice(None),) * d + (-1,)] = ff[d][(slice(None),) * d + (0,)]
+    per = (True, True, False)
+    zero = tuple(jnp.zeros((2,) + g.face_shape(d)) for d in range(3))
+
+    def finish(c, of, ff):
+        return np.asarray(vof.finish_periodic(jnp.asarray(c), zero, g, per, jnp.asarray(of),
+                                              tuple(jnp.asarray(f) for f in ff))[0])
+
+    def roll_faces(f, d, k):  # roll the n unique faces along a periodic axis d, then close again
+        core = np.roll(np.take(f, range(f.shape[d] - 1), axis=d), k[d], axis=d)
+        other = [a for a in range(2) if a != d]
+        core = np.roll(core, k[other[0]], axis=other[0])
+        return np.concatenate([core, np.take(core, [0], axis=d)], axis=d)
+
+    k = (5, 3)
+    out = finish(c, of, ff)
+    rolled = finish(np.roll(c, k, axis=(1, 2)), np.roll(of, k, axis=(0, 1)),
+                    [roll_faces(ff[0], 0, k), roll_faces(ff[1], 1, k), np.roll(ff[2], k, axis=(0, 1))])
+    assert np.abs(np.roll(out, k, axis=(1, 2)) - rolled).max() < 1e-14
+    V = of * g.cell_volume
+    for m in range(2):
+        assert abs((out[m] * V).sum() - (c[m] * V).sum()) < 1e-13 * (c[m] * V).sum()
+        check_bounded(out[m])
+    assert np.abs(out - c).max() > 0.05  # the overlap was moved
+
+
 def test_two_complementary_components_keep_their_sum():
     # water below a tilted line, slide above, no background anywhere; a vortex with walls
     # (psi = 0 on the boundary): the two reconstructions are complementary, the sum stays 1
