@@ -197,6 +197,25 @@ def test_integral_kinetic_energy_against_analytic_fields():
     assert pv.columns == ["volume"] and pv.sample({"alpha.slide": cyl}, 0)[0][1] == pytest.approx(math.pi * r0 ** 2 * h0, rel=1e-12)
 
 
+def test_integral_of_several_components_sums_them_each_with_its_density():
+    """Water (1000 kg/m3) in a box and a slide (1500 kg/m3) beside it, both moving at (2, -1)
+    m/s: the volume, kinetic and potential energy of ["water", "slide"] are those of the two
+    boxes, each component with its own density; one component alone is unchanged."""
+    X, Z = G2.mesh()
+    water = ((X < 0.4) & (Z < 0.2)).astype(float)
+    slide = ((X >= 0.4) & (X < 0.6) & (Z < 0.1)).astype(float)
+    f = {"alpha.water": water, "alpha.slide": slide, "u": np.stack([np.full(G2.shape, 2.0), np.full(G2.shape, -1.0)])}
+    dens = {"water": 1000.0, "slide": 1500.0, "air": 1.0}
+    spec = {"type": "integral", "name": "I", "component": ["water", "slide"]}
+    make = lambda q: make_probe({**spec, "quantity": q}, G2, COMPS, dens, (0.0, -9.81))
+    Vw, Vs = 0.4 * 0.2, 0.2 * 0.1
+    assert make("volume").sample(f, 0)[0][1] == pytest.approx(Vw + Vs, rel=1e-12)
+    assert make("kinetic_energy").sample(f, 0)[0][1] == pytest.approx(0.5 * 5.0 * (1000.0 * Vw + 1500.0 * Vs), rel=1e-12)
+    assert make("potential_energy").sample(f, 0)[0][1] == pytest.approx(9.81 * (1000.0 * Vw * 0.1 + 1500.0 * Vs * 0.05), rel=1e-12)
+    one = make_probe({"type": "integral", "name": "I", "component": "slide", "quantity": "kinetic_energy"}, G2, COMPS, dens)
+    assert one.sample(f, 0)[0][1] == pytest.approx(0.5 * 5.0 * 1500.0 * Vs, rel=1e-12)
+
+
 def test_integral_potential_energy_against_analytic_fields():
     """-rho_c sum(alpha (g . x_c) dV): rho g V z_centroid for a box (2D) and a cylinder
     (axisymmetric); cell-centre heights are exact for fractions that are 0 or 1 per cell."""
@@ -272,6 +291,7 @@ def test_gauge_and_extent_of_several_components_see_them_together():
     ({"type": "gauge", "name": "g", "x": 0.5, "component": ["water", "oil"]}, "component"),
     ({"type": "gauge", "name": "g", "x": 0.5, "component": ["water", "water"]}, "component"),
     ({"type": "extent", "name": "e", "component": [], "axis": "x"}, "component"),
+    ({"type": "integral", "name": "i", "component": ["water", "mud"]}, "component"),
     ({"type": "line", "name": "l", "start": [0, 0], "end": [1, 0.4], "n": 1}, "n"),
     ({"type": "extent", "name": "e", "component": "slide", "axis": "w"}, "axis"),
     ({"type": "extent", "name": "e", "component": "slide", "axis": "x", "mode": "mean"}, "mode"),

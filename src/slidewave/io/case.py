@@ -723,7 +723,7 @@ class ExtentProbe(_ProbeBase):
 
 class IntegralProbe(_ProbeBase):
     type: Literal["integral"] = Field(description="integral")
-    component: str = Field(description="a material name")
+    component: str | StrList = Field(description="a material name, or a list of them (their integrals summed)")
     # None means "volume"; left out of the written case.toml when unset, so the case files of
     # runs made before this option existed stay byte-identical
     quantity: Literal["volume", "kinetic_energy", "potential_energy"] | None = Field(

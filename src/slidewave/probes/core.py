@@ -393,20 +393,23 @@ class IntegralProbe(Probe):
     QUANTITIES = ("volume", "kinetic_energy", "potential_energy")
 
     def __init__(self, name, grid, component, quantity="volume", density=None, gravity=None, open_frac=None):
-        """``open_frac``: the cells' open (fluid) fraction around embedded solids, whose alpha
+        """``component``: a component or a sequence of them (their integrals summed);
+        ``density``: its density, or one per component (kg/m^3), needed by the energies;
+        ``open_frac``: the cells' open (fluid) fraction around embedded solids, whose alpha
         is a fraction of the open volume; None without solids."""
         super().__init__(name)
         if quantity not in self.QUANTITIES:
             raise ValueError(f"probe {name!r} (integral): 'quantity' must be one of "
                              f"{list(self.QUANTITIES)}, got {quantity!r}")
-        if quantity != "volume" and (density is None or (quantity == "potential_energy" and gravity is None)):
+        self.keys = _alpha_keys(component)
+        dens = None if density is None else tuple(float(d) for d in np.broadcast_to(density, (len(self.keys),)))
+        if quantity != "volume" and (dens is None or (quantity == "potential_energy" and gravity is None)):
             raise ValueError(f"probe {name!r} (integral): 'quantity' {quantity} needs the density of "
                              f"component {component!r}" + (" and the gravity vector" if quantity == "potential_energy" else ""))
         self.grid = grid
         self.component = component
         self.quantity = quantity
-        self.density = density
-        self.key = f"alpha.{component}"
+        self.density = dens
         self.columns = [quantity]
         planar = grid.ndim == 2 and not grid.axisymmetric
         self.units = (["m^2" if planar else "m^3"] if quantity == "volume"
@@ -419,16 +422,19 @@ class IntegralProbe(Probe):
             self._potential = -sum(float(g) * x for g, x in zip(gravity, grid.mesh()))
 
     def value(self, alpha: np.ndarray, u: np.ndarray | None = None) -> float:
-        a = np.asarray(alpha, dtype=float) * self._w
+        """alpha: the component's fraction, or one per component stacked on a leading axis."""
+        a = np.asarray(alpha, dtype=float)
+        a = (a[None] if a.ndim == self.grid.ndim else a) * self._w
         if self.quantity == "volume":
-            return float(np.sum(a))
+            return float(sum(np.sum(ak) for ak in a))
         if self.quantity == "potential_energy":
-            return float(self.density * np.sum(a * self._potential))
-        return float(0.5 * self.density * np.sum(a * np.sum(np.asarray(u, dtype=float) ** 2, axis=0)))
+            return float(sum(d * np.sum(ak * self._potential) for d, ak in zip(self.density, a)))
+        usq = np.sum(np.asarray(u, dtype=float) ** 2, axis=0)
+        return float(sum(0.5 * d * np.sum(ak * usq) for d, ak in zip(self.density, a)))
 
     def sample(self, fields, t):
         u = self._get(fields, "u") if self.quantity == "kinetic_energy" else None
-        v = self.value(self._get(fields, self.key), u)
+        v = self.value(np.stack([self._get(fields, k) for k in self.keys]), u)
         self.final_value = v
         return [[float(t), v]]
 
@@ -597,6 +603,7 @@ def make_probe(spec: Mapping[str, Any], grid, components: list[str],
             raise s.err("contiguous", f"must be true or false, got {contiguous!r}")
         return ExtentProbe(name, grid, comp, axis, mode, at, thr, contiguous)
     # integral
-    comp = s.component()
-    return IntegralProbe(name, grid, comp, spec.get("quantity", "volume"), (densities or {}).get(comp), gravity,
+    comp = s.component_set()
+    dens = [(densities or {}).get(c) for c in ((comp,) if isinstance(comp, str) else comp)]
+    return IntegralProbe(name, grid, comp, spec.get("quantity", "volume"), None if None in dens else dens, gravity,
                          open_frac)
