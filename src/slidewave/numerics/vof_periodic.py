@@ -13,7 +13,6 @@ neighbours across each seam (``vof.finish_periodic``).
 from __future__ import annotations
 
 import jax.numpy as jnp
-import numpy as np
 
 from ..grid.mac import Grid
 from . import stencil as st
