@@ -258,3 +258,17 @@ def test_plot_run_writes_pngs(tmp_path):
         assert p.parent == tmp_path / "plots"
         data = p.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+
+
+def test_gauge_plot_marks_the_first_crest(tmp_path):
+    """A gauge record with a crest: the plot takes the path that marks it (no warning, a PNG)."""
+    from slidewave.io.plots import plot_probe_csv
+
+    t = np.arange(0.0, 2.0, 0.01)
+    eta = 0.08 * np.exp(-(((t - 1.0) / 0.1) ** 2))
+    csv = tmp_path / "P1.csv"
+    csv.write_text("t,eta\n" + "".join(f"{float(a)!r},{float(b)!r}\n" for a, b in zip(t, eta)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        p = plot_probe_csv(csv, tmp_path / "P1.png", units=["m"], kind="gauge")
+    assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -9,7 +9,8 @@
   x-z (or r-z) plane, 3D grids the x-z plane through the middle of y. Embedded solids (a run
   with solids writes their cells' ``open_frac``) are mid grey, outlined at open_frac = 0.5.
 - ``probe_<name>.png`` for every ``out_dir/probes/*.csv``: time series (one panel per column);
-  line probes (second column ``s``) as profiles along the line at several times.
+  line probes (second column ``s``) as profiles along the line at several times; gauges with
+  their first crest marked (sec. III.3.3).
 - for a run with ``output.analysis``: ``analysis_<series>_NNNNNN.png`` (Lode angle, ||D||, the
   stress ratios MC/DP and MN/DP, the shear-band classes of Fig. I.16, in the slide) at the same
   times as the snapshots, ``pile_profile.png`` and ``dissipation_by_lode.png`` (Fig. I.17).
@@ -145,8 +146,9 @@ def plot_snapshot(vtr_path: str | os.PathLike, png_path: str | os.PathLike) -> P
 
 
 def plot_probe_csv(csv_path: str | os.PathLike, png_path: str | os.PathLike,
-                   units: list[str] | None = None, n_profiles: int = 5) -> Path | None:
-    """PNG of one probe CSV (None if it has no rows)."""
+                   units: list[str] | None = None, n_profiles: int = 5, kind: str | None = None) -> Path | None:
+    """PNG of one probe CSV (None if it has no rows); a gauge (``kind = "gauge"``) marks its
+    first crest and arrival time (``analysis.waves.first_crest``, sec. III.3.3) where it has one."""
     from matplotlib.figure import Figure
 
     header, rows = read_probe_csv(csv_path)
@@ -182,6 +184,14 @@ def plot_probe_csv(csv_path: str | os.PathLike, png_path: str | os.PathLike,
             ax.grid(True, alpha=0.3)
             if i == 0:
                 ax.set_title(f"probe {name}")
+            if kind == "gauge":
+                from ..analysis.waves import first_crest
+
+                a, ta = first_crest(data[:, 0], data[:, 1 + i])
+                if np.isfinite(a):
+                    ax.plot([ta], [a], "o", color="C3",
+                            label=f"first crest {a:.4g} m at t = {ta:.4g} s (sec. III.3.3)")
+                    ax.legend(fontsize="small")
     return _save(fig, Path(png_path))
 
 
@@ -300,7 +310,7 @@ def plot_run(out_dir: str | os.PathLike, max_snapshots: int = 4) -> list[Path]:
             meta = {}
     for csv in sorted(pdir.glob("*.csv")) if pdir.is_dir() else []:
         p = plot_probe_csv(csv, plots / f"probe_{csv.stem}.png",
-                           units=meta.get(csv.stem, {}).get("units"))
+                           units=meta.get(csv.stem, {}).get("units"), kind=meta.get(csv.stem, {}).get("type"))
         if p is not None:
             written.append(p)
     return written
