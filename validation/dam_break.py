@@ -78,10 +78,10 @@ def main(quick: bool = False):
     runs = HERE / "runs"
     grids = [(64, 24), (128, 48)] if quick else [(64, 24), (128, 48), (256, 96)]
     results = {}
+    extra = height_probes(examples_dir() / "dam_break.toml")
     for nx, nz in grids:
         out = runs / f"dam_break_{nx}x{nz}"
-        case = load_case(examples_dir() / "dam_break.toml",
-                         [f"domain.cells=[{nx},{nz}]", *height_probes(examples_dir() / "dam_break.toml")])
+        case = load_case(examples_dir() / "dam_break.toml", [f"domain.cells=[{nx},{nz}]", *extra])
         s = run_case(case, out, progress=False)
         results[f"{nx}x{nz}"] = (out, s)
     # 3D, 4 cells... 8 cells across with free-slip side walls: must match 2D on the mid plane

@@ -496,21 +496,17 @@ class _Spec:
                 raise self.err(key, f"has {axis_names(self.grid)[d]} = {c}, outside the domain [{lo}, {hi}]")
         return out
 
-    def component(self, key="component", default=None):
-        v = self.spec.get(key, default)
-        if v is None:
-            raise self.err(key, "is required")
-        return self._one_component(key, v)
-
     def component_set(self, key="component", default=None):
         """One component, or a list of them (their fractions summed: e.g. the surface of water
         and slide together)."""
         v = self.spec.get(key, default)
+        if v is None:
+            raise self.err(key, "is required")
         if isinstance(v, (list, tuple)):
             if not v or len(set(v)) != len(v):
                 raise self.err(key, f"must be a component or a non-empty list of distinct components, got {list(v)!r}")
             return tuple(self._one_component(key, c) for c in v)
-        return self.component(key, default)
+        return self._one_component(key, v)
 
     def _one_component(self, key, v):
         if v not in self.components:
