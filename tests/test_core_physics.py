@@ -223,11 +223,20 @@ def test_slide_into_water_over_cut_cells_stays_bounded_and_leaves_no_air():
     down to 0.007). Every fraction stays in [0, 1] at every step, each volume is kept to
     round-off, and the cut cells under the slide hold no air. Before the cut-cell
     corrections of ``numerics.vof``, the fractions reached -0.0015 and 1.097 and 7 cut cells kept
-    1.1e-5 m^2 of air (0.22 % of the slide) at 0.6 s."""
+    1.1e-5 m^2 of air (0.22 % of the slide) at 0.6 s. The block starts 0.1 m further down the
+    ramp than in the case file: with the full no-slip shear of the ramp (its coupled
+    components, ``grid.embedded.wall_shear_cells``) the case's block (mu(I), mu2 = tan 35 deg)
+    slides slower and its front reaches only x = 0.25 m by 0.6 s, short of the water line at
+    0.33 m (0.325 m before); from here it reaches 0.35 m. The slower flow along the ramp also
+    fills the toe's cut cell (open 0.26, where the slide meets the water line: sand, water and
+    the air that was there) more slowly, at the speed of the flow through it (0.016 m/s): 0.09
+    of it is still air at 0.6 s, 0.026 at 0.9 s (before: flushed by 0.6 s). The check of air
+    trapped under the slide therefore leaves out the two cells behind its front."""
     from slidewave.io.case import load_case
     from pathlib import Path
     case = load_case(Path(__file__).parent / "cases" / "slide_into_water.toml",
-                     ["domain.cells=[96,32]", "time.end=0.6"])
+                     ["domain.cells=[96,32]", "time.end=0.6",
+                      "initial.regions.1.points=[[0.12,0.266],[0.24,0.182],[0.24,0.222],[0.12,0.306]]"])
     model, geom, s, _ = build(case)
     step = jax.jit(model.step)
     o = np.asarray(geom.open_frac)
@@ -242,12 +251,14 @@ def test_slide_into_water_over_cut_cells_stays_bounded_and_leaves_no_air():
     a = np.asarray(s.alpha)
     v1 = (a * V).sum(axis=(1, 2))
     assert np.all(np.abs(v1 - v0) / v0 < 1e-11), (v1 - v0) / v0
-    assert float(np.max(np.where((a[1] > 0.5).any(axis=1))[0])) * model.grid.dx[0] > 0.3  # it slid (from 0.14 m) to the water line
+    front = int(np.max(np.where((a[1] > 0.5).any(axis=1))[0]))
+    assert front * model.grid.dx[0] > 0.33  # it slid (from 0.24 m) into the water
     # air in a cut cell whose open neighbour above holds (almost) none: trapped under the slide
     air = np.clip(1 - a.sum(0), 0, None)
     above = np.ones_like(air)
     above[:, :-1] = air[:, 1:]
-    trapped = (o > 0) & (o < 1) & (air > 1e-6) & (above < 1e-3)
+    behind = (np.arange(a.shape[1]) < front - 2)[:, None]
+    trapped = (o > 0) & (o < 1) & (air > 1e-6) & (above < 1e-3) & behind
     assert (air * V)[trapped].sum() < 2e-4 * v0[1], ((air * V)[trapped].sum(), int(trapped.sum()))
 
 
@@ -392,6 +403,51 @@ def _embedded_channel(cells, hi_y, solids):
     return make_case(domain=dom, materials=mats, boundaries=bnd, physics={"gravity": [1e-3, 0.0]},
                      initial={"background": "lo", "regions": []}, solids=solids,
                      time={"end": 3.0, "dt_max": 0.05, "dt_init": 0.05, "cfl": 0.5})
+
+
+def _inclined_channel(n, slope, offset=0.2137, height=0.5):
+    """Channel between two parallel cut-cell walls at slope ``slope`` (rise per run), doubly
+    periodic on [0, 2] x [0, 1] (n cells per metre), nu = 1, a body force of 1e-3 m/s^2 along
+    the channel; ``height``: its vertical width. Returns (case, G W^3 / (12 nu), the width W)."""
+    th = np.arctan(slope)
+    solids = []
+    for j in range(-3, 3):  # the solid bands between the channel's copies, y - slope x in (offset + height, offset + 1) + j
+        lo, hi = offset + height + j, offset + 1.0 + j
+        pts = [[-0.5, -0.5 * slope + lo], [2.5, 2.5 * slope + lo], [2.5, 2.5 * slope + hi], [-0.5, -0.5 * slope + hi]]
+        if max(p[1] for p in pts) > 0.0 and min(p[1] for p in pts) < 1.0:
+            solids.append({"shape": "polygon", "points": pts})
+    mats = {"fluid": {"density": 1000.0, "viscosity": {"model": "newtonian", "nu": 1.0}}}
+    case = make_case(domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [2.0, 1.0], "cells": [2 * n, n]},
+                     materials=mats, boundaries={s: {"type": "periodic"} for s in ("x_lo", "x_hi", "y_lo", "y_hi")},
+                     physics={"gravity": [1e-3 * np.cos(th), 1e-3 * np.sin(th)]},
+                     initial={"background": "fluid", "regions": []}, solids=solids,
+                     time={"end": 1.0, "dt_max": 0.05, "dt_init": 0.05, "cfl": 0.5})
+    w = height * np.cos(th)
+    return case, 1e-3 * w ** 3 / 12.0, w
+
+
+@pytest.mark.parametrize("slope", [0.5, 1.0])
+def test_poiseuille_flow_between_oblique_cut_cell_walls(slope):
+    """Steady flow between two walls at 26.6 deg (slope 1/2) and 45 deg to the grid, cut cells
+    on both: the flow rate through every vertical section is the same (to round-off) and within
+    1.5 % of G W^3 / (12 nu) at h = 1/32 (14 and 11 cells across). Measured, h = 1/16, 1/32,
+    1/64: 26.6 deg +3.4, +0.96, +0.32 % (order 1.8, 1.6), 45 deg -0.92, -1.15, -0.80 % (no clear
+    order: the cut shapes along a 45 deg wall change with h). Before the walls' shear coupled
+    the velocity components (``grid.embedded.wall_shear_cells``) the same grids gave +12.3,
+    +5.6, +2.7 % and +19.4, +9.4 %: first order, a wall at angle theta took cos^2 theta of the
+    shear of a flow along it on u_x."""
+    errs = []
+    for n in (16, 32):
+        case, q_exact, _ = _inclined_channel(n, slope)
+        _, geom, s, infos = simulate(case)
+        assert all(bool(i.v_ok) for i in infos)
+        q = np.sum(np.asarray(s.u[0]) * np.asarray(geom.face_frac[0]), axis=1) / n  # through each x = const
+        assert np.ptp(q) < 1e-9 * q_exact
+        errs.append(float(q.mean()) / q_exact - 1.0)
+    print("oblique channel flow-rate errors", slope, errs)
+    assert abs(errs[1]) < 0.015, errs
+    if slope == 0.5:
+        assert np.log2(abs(errs[0] / errs[1])) > 1.5, errs
 
 
 def test_embedded_no_slip_wall_in_the_viscous_operator():

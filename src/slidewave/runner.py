@@ -131,13 +131,13 @@ def _shape_dict(s) -> dict:
 def build_geometry(case, grid: Grid) -> Geometry:
     if not case.solids:
         return Geometry(jnp.ones(grid.shape), tuple(jnp.ones(grid.face_shape(d)) for d in range(grid.ndim)))
-    from .grid.embedded import embed, shear_inverse_lengths, wall_shear_coefficients
+    from .grid.embedded import embed, shear_inverse_lengths, wall_shear_cells
     from .grid.shapes import shape_from_spec
 
     shapes = [shape_from_spec(_shape_dict(s), grid.ndim, grid.axisymmetric) for s in case.solids]
     eg = embed(grid, shapes)
     return Geometry(jnp.asarray(eg.open_frac), tuple(jnp.asarray(f) for f in eg.face_frac),
-                    tuple(jnp.asarray(c) for c in wall_shear_coefficients(grid, eg)),
+                    tuple(tuple(jnp.asarray(x) for x in part) for part in wall_shear_cells(grid, eg)),
                     tuple(tuple(jnp.asarray(x) for x in pair) for pair in shear_inverse_lengths(grid, eg)))
 
 

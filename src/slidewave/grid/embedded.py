@@ -44,7 +44,7 @@ from .regions import (_CHUNK, _arc_integrals, _coerce, _cyl_disk, _finish, _snap
 from .shapes import Below, Box, Cylinder, Plane, Ring, Shape, Sphere
 
 __all__ = ["solid_fractions", "open_fill_fraction", "wall_area", "wall_normals", "embed", "EmbeddedGeometry",
-           "wall_shear_coefficients", "shear_inverse_lengths"]
+           "wall_shear_cells", "shear_inverse_lengths"]
 
 
 def _shapes(grid: Grid, shapes) -> tuple[Shape, ...]:
@@ -398,36 +398,64 @@ def _sphere_wall3d(grid: Grid, s: Sphere, part=None):
     return area, tuple(W)
 
 
-def wall_shear_coefficients(grid: Grid, geom: EmbeddedGeometry, delta_min: float = 0.1) -> tuple[np.ndarray, ...]:
-    """Per-face geometric factor of the no-slip shear on embedded walls (m; per radian if
-    axisymmetric), one array of grid.face_shape(d) per axis.
+def wall_shear_cells(grid: Grid, geom: EmbeddedGeometry, delta_min: float = 0.1) -> tuple:
+    """Per cut cell, the geometry of the no-slip shear of its embedded wall.
 
-    The wall in a cut cell (area A, unit normal n into the fluid) is the plane that cuts the
-    cell's open fraction off the cell. Each of the cell's two d-faces gets half of A, and the
-    wall shear on face velocity u_d is eta (1 - n_d^2) u_d / delta, delta the distance of the
-    face centre from the wall (at least ``delta_min`` x the smallest cell size): the factor is
-    0.5 A (1 - n_d^2) / delta, the viscous drag k = eta_f x factor (kg/s). For a wall lying on
-    a cell face this is exactly the ghost-cell wall shear of a domain wall (delta = h/2).
-    First order in general (the 1 - n_d^2 is the diagonal of the tangential projector).
-    """
+    At a no-slip wall the traction is eta du/dn, tangential (the normal part 2 eta du_n/dn
+    vanishes there by continuity). The wall in a cut cell (area A, unit normal n into the
+    fluid) is the plane that cuts the cell's open fraction off the cell; the velocity of each
+    open d-face, a distance delta from that plane, gives du/dn ~ u / delta, and the cell's wall
+    force is -eta A P u / delta with P = I - n n^T, spread over its open d-faces with the
+    shares s = face fraction / the sum of the two (1/2 each on a cell both d-faces of which
+    are whole). It is the gradient of the dissipation
+
+        E = 1/2 sum_d [(1 - n_d^2) sum_f k_f u_f^2 - sum_(e != d) n_d n_e a_d a_e],
+        k_f = eta A s_f / delta_f,  a_d = sum_f sqrt(s_f k_f) u_f,
+
+    which is >= 0 (Cauchy-Schwarz: a_d^2 <= sum_f k_f u_f^2), so the implicit viscous system
+    stays SPD; for a uniform flow along the wall it gives exactly eta A u / delta. The first
+    part is diagonal (a drag on each face), the second couples the components.
+
+    delta: the distance from the wall of the centroid of the face's open part, at least
+    ``delta_min`` x the smallest cell size. The normal strain du_d/dx_d of a cell the wall
+    crosses (0 < open fraction < 1) and one of whose d-faces is closed is left out of the
+    viscous operator: the closed face lies in the solid, and its u = 0 would add a staircase
+    wall to the shear the wall term already carries (a wall lying on a closed face, open
+    fraction 1, keeps it: that is the ghost-cell wall of a domain side).
+
+    Returns (c_lo, c_hi, r_lo, r_hi, n, keep), each a tuple over the axes of grid.shape arrays:
+    c = A s / delta (m; per radian if axisymmetric) and r = sqrt(s c) for the cell's lower /
+    upper d-face (0 on closed faces and uncut cells), n the wall normal (0 in uncut cells) and
+    keep the weight (0 or 1) of the cell's normal strain along d; k_f = eta c_f,
+    sqrt(s_f k_f) = sqrt(eta) r_f.
+
+    Poiseuille flow between two cut-cell walls (tests/test_core_physics.py), flow rate against
+    G W^3 / (12 nu) at 16 / 32 / 64 cells per unit height: a channel at 26.6 deg +3.4 / +0.96 /
+    +0.32 %, at 45 deg -0.92 / -1.15 / -0.80 % (the coupling without leaving out those normal
+    strains: -1.5 / -1.1 / -0.65 % and -4.7 / -3.8 / -1.8 %).
+    Before the coupling (2026-12-22) the drag was A (1 - n_d^2) / (2 delta) per face alone:
+    exact on walls along a grid axis, but for a flow along a wall at angle theta to x it took
+    only cos^2 theta of the shear on u_x and sin^2 theta on u_y (first order: +12.3 / +5.6 /
+    +2.7 % at 26.6 deg, +19.4 / +9.4 % at 45 deg on the grids above)."""
     from ..numerics.plic import plane_alpha
 
     nd = grid.ndim
     h = np.asarray(grid.dx, dtype=float)
     cut = (geom.wall_area > 0.0) & (geom.open_frac > 0.0)
-    n = np.stack([np.asarray(x) for x in geom.wall_normal])  # into the fluid
+    n = np.stack([np.where(cut, np.asarray(x), 0.0) for x in geom.wall_normal])  # into the fluid
     # plic convention: the fluid is m . x <= alpha with m pointing out of it, m = -n
     m = -n
     alpha = np.asarray(plane_alpha(m, np.clip(geom.open_frac, 0.0, 1.0), tuple(h)))
     floor = delta_min * float(h.min())
-    out = []
+    c_lo, c_hi, r_lo, r_hi = [], [], [], []
     for d in range(nd):
-        coef = np.zeros(grid.face_shape(d))
         tang = [a for a in range(nd) if a != d]
+        ffs = []
+        dists = []
         for side in (0, 1):
             idx = [slice(None)] * nd
             idx[d] = slice(side, grid.shape[d] + side)
-            ff = geom.face_frac[d][tuple(idx)]
+            ff = np.asarray(geom.face_frac[d], dtype=float)[tuple(idx)]
             # distance of the wall from the centroid of the face's open part: the wall-normal
             # distance is linear over the face, so that is the face-centre value on an uncut
             # face and half the largest corner value on a face the wall crosses
@@ -435,11 +463,30 @@ def wall_shear_coefficients(grid: Grid, geom: EmbeddedGeometry, delta_min: float
             x[d] = side * h[d]
             centre = alpha - sum(m[a] * x[a] for a in range(nd))
             corner = alpha - m[d] * x[d] - sum(np.minimum(m[a], 0.0) * h[a] for a in tang)  # largest corner value
-            dist = np.where(ff < 1.0, 0.5 * corner, centre)
-            c = np.where(cut, 0.5 * geom.wall_area * (1.0 - n[d] ** 2) / np.maximum(dist, floor), 0.0)
-            coef[tuple(idx)] += c
-        out.append(coef * (geom.face_frac[d] > 0))
-    return tuple(out)
+            ffs.append(ff)
+            dists.append(np.maximum(np.where(ff < 1.0, 0.5 * corner, centre), floor))
+        total = ffs[0] + ffs[1]
+        out_c, out_r = [], []
+        for ff, dist in zip(ffs, dists):
+            share = np.where(cut & (total > 0.0), ff / np.where(total > 0.0, total, 1.0), 0.0)
+            c = np.where(share > 0.0, geom.wall_area * share / dist, 0.0)
+            out_c.append(c)
+            out_r.append(np.sqrt(share * c))
+        c_lo.append(out_c[0])
+        c_hi.append(out_c[1])
+        r_lo.append(out_r[0])
+        r_hi.append(out_r[1])
+    # a closed face of a cell the wall crosses lies in the solid, away from the wall: the
+    # normal strain across it (u = 0 there) would count the wall's shear a second time
+    keep = []
+    for d in range(nd):
+        ff = np.asarray(geom.face_frac[d], dtype=float)
+        lo = [slice(None)] * nd
+        hi = [slice(None)] * nd
+        lo[d], hi[d] = slice(0, -1), slice(1, None)
+        closed = (ff[tuple(lo)] <= 0.0) | (ff[tuple(hi)] <= 0.0)
+        keep.append(np.where(cut & closed & (geom.open_frac < 1.0), 0.0, 1.0))
+    return tuple(c_lo), tuple(c_hi), tuple(r_lo), tuple(r_hi), tuple(n[d] for d in range(nd)), tuple(keep)
 
 
 def _face_centroid_offset(grid: Grid, geom: EmbeddedGeometry, d: int, e: int) -> np.ndarray:
@@ -476,7 +523,7 @@ def shear_inverse_lengths(grid: Grid, geom: EmbeddedGeometry, min_frac: float = 
     the two faces the difference spans: h on uncut faces, shorter or longer next to a wall that
     crosses a cell (at least ``min_frac`` h). With L = h there the shear between a cut face
     and its neighbour is first order; with the centroid distance (and the wall shear measured
-    from the same centroid, ``wall_shear_coefficients``) the channel flow rate past a wall
+    from the same centroid, ``wall_shear_cells``) the channel flow rate past a wall
     inside a cell converges at second order. Edges on the domain sides keep 1/h."""
     nd = grid.ndim
     out = []
