@@ -224,8 +224,8 @@ def test_slide_into_water_over_cut_cells_stays_bounded_and_leaves_no_air():
     round-off, and the cut cells under the slide hold no air. Before the cut-cell
     corrections of ``numerics.vof``, the fractions reached -0.0015 and 1.097 and 7 cut cells kept
     1.1e-5 m^2 of air (0.22 % of the slide) at 0.6 s. The block starts 0.1 m further down the
-    ramp than in the case file: with the full no-slip shear of the ramp (its coupled
-    components, ``grid.embedded.wall_shear_cells``) the case's block (mu(I), mu2 = tan 35 deg)
+    ramp than in the case file: with the full no-slip shear of the ramp (2026-12-22,
+    ``grid.embedded.wall_shear_cells``) the case's block (mu(I), mu2 = tan 35 deg)
     slides slower and its front reaches only x = 0.25 m by 0.6 s, short of the water line at
     0.33 m (0.325 m before); from here it reaches 0.35 m. The slower flow along the ramp also
     fills the toe's cut cell (open 0.26, where the slide meets the water line: sand, water and
@@ -431,11 +431,13 @@ def test_poiseuille_flow_between_oblique_cut_cell_walls(slope):
     """Steady flow between two walls at 26.6 deg (slope 1/2) and 45 deg to the grid, cut cells
     on both: the flow rate through every vertical section is the same (to round-off) and within
     1.5 % of G W^3 / (12 nu) at h = 1/32 (14 and 11 cells across). Measured, h = 1/16, 1/32,
-    1/64: 26.6 deg +3.4, +0.96, +0.32 % (order 1.8, 1.6), 45 deg -0.92, -1.15, -0.80 % (no clear
-    order: the cut shapes along a 45 deg wall change with h). Before the walls' shear coupled
-    the velocity components (``grid.embedded.wall_shear_cells``) the same grids gave +12.3,
-    +5.6, +2.7 % and +19.4, +9.4 %: first order, a wall at angle theta took cos^2 theta of the
-    shear of a flow along it on u_x."""
+    1/64: 26.6 deg +2.8, +0.51, +0.08 % (order 2.4, 2.7), 45 deg -1.36, -1.24, -0.95 % (along
+    45 deg every cut cell has the same shape and the error falls slowly). Until the walls took
+    the no-slip of every velocity component (2026-12-22, ``grid.embedded.wall_shear_cells``) the
+    same grids gave +12.3, +5.6, +2.7 % and +19.4, +9.4 % (t = 3 s): first order, a wall at
+    angle theta took cos^2 theta of the shear of a flow along it on u_x. At this step (nu dt /
+    h^2 = 13 at h = 1/16) the incremental projection approaches the steady state slowly, old
+    code and new: run on to t = 20 s the h = 1/16 channels give +2.53 % and -1.37 %."""
     errs = []
     for n in (16, 32):
         case, q_exact, _ = _inclined_channel(n, slope)
@@ -447,7 +449,7 @@ def test_poiseuille_flow_between_oblique_cut_cell_walls(slope):
     print("oblique channel flow-rate errors", slope, errs)
     assert abs(errs[1]) < 0.015, errs
     if slope == 0.5:
-        assert np.log2(abs(errs[0] / errs[1])) > 1.5, errs
+        assert np.log2(abs(errs[0] / errs[1])) > 1.8, errs
 
 
 def test_embedded_no_slip_wall_in_the_viscous_operator():

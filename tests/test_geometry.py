@@ -199,69 +199,54 @@ def test_ramp_divergence_theorem_and_wall():
     ({"shape": "sphere", "center": [0.0, 0.45], "radius": 0.27}, Grid((16, 16), (0.0, 0.0), (1.0, 1.0), axisymmetric=True)),
     ({"shape": "plane", "point": [0.5, 0.5, 0.4], "normal": [0.3, -0.5, 1.0]}, Grid((8, 10, 12), (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))),
 ])
-def test_embedded_wall_shear_is_symmetric_positive_and_exact_along_the_wall(spec, grid):
-    """The no-slip shear of embedded walls (``wall_shear_cells``: a diagonal drag and a coupling of
-    the components, ``numerics.viscous.wall_coupling``): symmetric and positive semi-definite for
-    random face velocities (so the viscous system stays SPD), and in each cut cell both of whose
-    d-faces lie at one wall distance (here: all cells, one common distance imposed) the force of a
-    uniform flow along the wall is eta A u / delta, none of it across the wall."""
-    import jax
-    jax.config.update("jax_enable_x64", True)
-    import jax.numpy as jnp
+def test_embedded_wall_drag_acts_on_open_faces_of_cut_cells(spec, grid):
+    """The no-slip drag of embedded walls (``wall_shear_cells``): >= 0, nothing on closed faces
+    or outside cut cells, a closed face's share on the cell's other d-face; a cell whose wall
+    lies on one of its faces (open fraction 1) drags its tangential components only (a wall
+    normal to d: nothing on u_d), as a domain side does; the normal strain across a closed face
+    is left out exactly in the cells the wall crosses."""
     from slidewave.grid.embedded import wall_shear_cells
-    from slidewave.numerics.viscous import wall_coupling
 
     geo = embed(grid, spec)
-    c_lo, c_hi, r_lo, r_hi, n, keep = wall_shear_cells(grid, geo)
+    c_lo, c_hi, keep = wall_shear_cells(grid, geo)
     nd = grid.ndim
-    rng = np.random.default_rng(3)
-    eta = rng.uniform(0.5, 2.0, grid.shape)
+    cut = (geo.wall_area > 0) & (geo.open_frac > 0)
+    crossed = cut & (geo.open_frac < 1)
+    assert crossed.sum() > 10
+    for d in range(nd):
+        lo = [slice(None)] * nd
+        hi = list(lo)
+        lo[d], hi[d] = slice(0, -1), slice(1, None)
+        f_lo, f_hi = geo.face_frac[d][tuple(lo)], geo.face_frac[d][tuple(hi)]
+        assert np.all(c_lo[d] >= 0) and np.all(c_hi[d] >= 0)
+        assert np.all(c_lo[d][f_lo <= 0] == 0) and np.all(c_hi[d][f_hi <= 0] == 0)
+        assert np.all(c_lo[d][~cut] == 0) and np.all(c_hi[d][~cut] == 0)
+        assert np.all((c_lo[d] + c_hi[d])[crossed & ((f_lo > 0) | (f_hi > 0))] > 0)
+        on_face = cut & (geo.open_frac >= 1) & (np.abs(geo.wall_normal[d]) > 1 - 1e-12)
+        assert np.all(c_lo[d][on_face] == 0) and np.all(c_hi[d][on_face] == 0)
+        assert np.array_equal(keep[d] == 0, crossed & ((f_lo <= 0) | (f_hi <= 0)))
 
-    def force(u, c_lo, c_hi, r_lo, r_hi):
-        out = []
-        for d in range(nd):
-            w = eta * (1.0 - n[d] ** 2)
-            lo, hi = [(0, 0)] * nd, [(0, 0)] * nd
-            lo[d], hi[d] = (0, 1), (1, 0)
-            out.append((np.pad(w * c_lo[d], lo) + np.pad(w * c_hi[d], hi)) * u[d])
-        g = (tuple(np.sqrt(eta) * r for r in r_lo), tuple(np.sqrt(eta) * r for r in r_hi), n, keep)
-        cp = wall_coupling(tuple(tuple(jnp.asarray(x) for x in part) for part in g), tuple(jnp.asarray(x) for x in u))
-        return [o + np.asarray(x) for o, x in zip(out, cp)]
 
-    shapes = [grid.face_shape(d) for d in range(nd)]
-    for _ in range(3):
-        x = [rng.standard_normal(sh) for sh in shapes]
-        y = [rng.standard_normal(sh) for sh in shapes]
-        fx, fy = force(x, c_lo, c_hi, r_lo, r_hi), force(y, c_lo, c_hi, r_lo, r_hi)
-        xy = sum(float(np.sum(a * b)) for a, b in zip(y, fx))
-        yx = sum(float(np.sum(a * b)) for a, b in zip(x, fy))
-        assert abs(xy - yx) < 1e-12 * max(1.0, abs(xy))
-        assert sum(float(np.sum(a * b)) for a, b in zip(x, fx)) >= -1e-12
-    # one wall distance delta everywhere: c = A s / delta, r = sqrt(s c); a single cut cell at a
-    # time, so its faces see no neighbour's wall
-    cut = np.argwhere((geo.wall_area > 0) & (geo.open_frac > 0) & (geo.open_frac < 1))
-    delta = 0.01
-    for cell in cut[:: max(1, len(cut) // 6)]:
-        idx = tuple(cell)
-        one = np.zeros(grid.shape, bool)
-        one[idx] = True
-        shares = []
-        for d in range(nd):
-            tot = c_lo[d][idx] + c_hi[d][idx]
-            shares.append((c_lo[d][idx] / tot, c_hi[d][idx] / tot) if tot > 0 else (0.0, 0.0))
-        cl = tuple(np.where(one, geo.wall_area * sh[0] / delta, 0.0) for sh in shares)
-        ch = tuple(np.where(one, geo.wall_area * sh[1] / delta, 0.0) for sh in shares)
-        rl = tuple(np.sqrt(sh[0] * c) for sh, c in zip(shares, cl))
-        rh = tuple(np.sqrt(sh[1] * c) for sh, c in zip(shares, ch))
-        nn = np.array([n[d][idx] for d in range(nd)])
-        t = rng.standard_normal(nd)
-        t -= nn * (nn @ t)  # along the wall
-        u = [np.full(sh, t[d]) for d, sh in enumerate(shapes)]
-        f = force(u, cl, ch, rl, rh)
-        total = np.array([float(np.sum(fd)) for fd in f])
-        want = eta[idx] * geo.wall_area[idx] / delta * t * np.array([1.0 if sum(shares[d]) > 0 else 0.0 for d in range(nd)])
-        assert np.allclose(total, want, rtol=1e-12, atol=1e-12 * np.abs(want).max()), (idx, total, want)
-        assert abs(total @ nn) < 1e-12 * np.abs(want).max()
+@pytest.mark.parametrize("frac", [0.37, 0.8])
+def test_embedded_wall_drag_of_a_wall_inside_a_cell_row(frac):
+    """A solid above a horizontal line frac h into a row of cells: the open part of each x-face
+    of the row is the lower (1 - frac) h, its centroid (1 - frac) h / 2 below the wall, half of
+    the wall each, c = (h / 2) / ((1 - frac) h / 2); the y-face below, whole, at (1 - frac) h,
+    takes all of the wall's u_y (its upper y-face is closed): c = h / ((1 - frac) h)."""
+    from slidewave.grid.embedded import wall_shear_cells
+
+    g = Grid((8, 8), (0.0, 0.0), (1.0, 1.0))
+    h = 1.0 / 8
+    geo = embed(g, {"shape": "box", "lo": [0.0, 4 * h + (1 - frac) * h], "hi": [1.0, 1.0]})
+    c_lo, c_hi, keep = wall_shear_cells(g, geo)
+    row = 4
+    want = 1.0 / (1.0 - frac)
+    assert np.allclose(c_lo[0][:, row], want, rtol=1e-12) and np.allclose(c_hi[0][:, row], want, rtol=1e-12)
+    assert np.allclose(c_lo[1][:, row], want, rtol=1e-12) and np.all(c_hi[1][:, row] == 0)
+    assert np.all(keep[1][:, row] == 0) and np.all(keep[0] == 1)
+    others = np.ones(8, bool)
+    others[row] = False
+    assert all(np.all(c[:, others] == 0) for c in c_lo + c_hi)
 
 
 def test_ramp_apertures_are_smooth():

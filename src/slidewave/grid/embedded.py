@@ -401,57 +401,53 @@ def _sphere_wall3d(grid: Grid, s: Sphere, part=None):
 def wall_shear_cells(grid: Grid, geom: EmbeddedGeometry, delta_min: float = 0.1) -> tuple:
     """Per cut cell, the geometry of the no-slip shear of its embedded wall.
 
-    At a no-slip wall the traction is eta du/dn, tangential (the normal part 2 eta du_n/dn
-    vanishes there by continuity). The wall in a cut cell (area A, unit normal n into the
-    fluid) is the plane that cuts the cell's open fraction off the cell; the velocity of each
-    open d-face, a distance delta from that plane, gives du/dn ~ u / delta, and the cell's wall
-    force is -eta A P u / delta with P = I - n n^T, spread over its open d-faces with the
-    shares s = face fraction / the sum of the two (1/2 each on a cell both d-faces of which
-    are whole). It is the gradient of the dissipation
+    No-slip is u = 0 at the wall for every velocity component. The wall in a cut cell (area A,
+    unit normal n into the fluid) is the plane that cuts the cell's open fraction off the
+    cell; each open d-face, its centroid a distance delta from that plane, takes the share
+    s = face fraction / the sum of the cell's two d-face fractions (1/2 each where both are
+    whole) of the viscous flux eta A (u_d - 0) / delta: an implicit drag eta c per face with
+    c = A s / delta, so that a uniform flow u in a cell whose faces lie at one distance from
+    the wall feels eta A u / delta, the wall shear of a flow along it (whatever its direction
+    to the grid) and a resistance of the same size to flow across it (u_n grows only as the
+    square of the distance from a wall, so that part vanishes with h).
 
-        E = 1/2 sum_d [(1 - n_d^2) sum_f k_f u_f^2 - sum_(e != d) n_d n_e a_d a_e],
-        k_f = eta A s_f / delta_f,  a_d = sum_f sqrt(s_f k_f) u_f,
-
-    which is >= 0 (Cauchy-Schwarz: a_d^2 <= sum_f k_f u_f^2), so the implicit viscous system
-    stays SPD; for a uniform flow along the wall it gives exactly eta A u / delta. The first
-    part is diagonal (a drag on each face), the second couples the components.
+    A wall lying on a closed face (open fraction 1) is the ghost-cell wall of a domain side:
+    the drag takes only the tangential part, c (1 - n_d^2) (exact for a wall on a grid line),
+    and the cell's normal strain across that face (u = 0 on the wall) stays in the viscous
+    operator. In a cell the wall crosses (0 < open fraction < 1) a closed face lies in the
+    solid, away from the wall: the normal strain across it would count the wall's shear a
+    second time (a staircase wall beside the cut one), so it is left out (``keep`` = 0).
 
     delta: the distance from the wall of the centroid of the face's open part, at least
-    ``delta_min`` x the smallest cell size. The normal strain du_d/dx_d of a cell the wall
-    crosses (0 < open fraction < 1) and one of whose d-faces is closed is left out of the
-    viscous operator: the closed face lies in the solid, and its u = 0 would add a staircase
-    wall to the shear the wall term already carries (a wall lying on a closed face, open
-    fraction 1, keeps it: that is the ghost-cell wall of a domain side).
-
-    Returns (c_lo, c_hi, r_lo, r_hi, n, keep), each a tuple over the axes of grid.shape arrays:
-    c = A s / delta (m; per radian if axisymmetric) and r = sqrt(s c) for the cell's lower /
-    upper d-face (0 on closed faces and uncut cells), n the wall normal (0 in uncut cells) and
-    keep the weight (0 or 1) of the cell's normal strain along d; k_f = eta c_f,
-    sqrt(s_f k_f) = sqrt(eta) r_f.
+    ``delta_min`` x the smallest cell size. Returns (c_lo, c_hi, keep), tuples over the axes of
+    grid.shape arrays: c (m; per radian if axisymmetric) for the cell's lower / upper d-face (0
+    on closed faces and uncut cells; the drag on a face is the sum over the two cells beside it
+    of eta c, eta each cell's own viscosity), keep the weight (0 or 1) of the cell's normal
+    strain along d.
 
     Poiseuille flow between two cut-cell walls (tests/test_core_physics.py), flow rate against
-    G W^3 / (12 nu) at 16 / 32 / 64 cells per unit height: a channel at 26.6 deg +3.4 / +0.96 /
-    +0.32 %, at 45 deg -0.92 / -1.15 / -0.80 % (the coupling without leaving out those normal
-    strains: -1.5 / -1.1 / -0.65 % and -4.7 / -3.8 / -1.8 %).
-    Before the coupling (2026-12-22) the drag was A (1 - n_d^2) / (2 delta) per face alone:
-    exact on walls along a grid axis, but for a flow along a wall at angle theta to x it took
-    only cos^2 theta of the shear on u_x and sin^2 theta on u_y (first order: +12.3 / +5.6 /
-    +2.7 % at 26.6 deg, +19.4 / +9.4 % at 45 deg on the grids above)."""
+    G W^3 / (12 nu) at h = 1/16, 1/32, 1/64 (t = 1 s): a channel at 26.6 deg +2.8 / +0.51 /
+    +0.08 % (order 2.4, 2.7), at 45 deg -1.36 / -1.24 / -0.95 % (along 45 deg every cut cell
+    has the same shape and the error falls slowly); with the normal strains across closed faces
+    kept, -1.8 / -1.3 % and -5.4 / -4.0 % on the two coarser (t = 3 s). Until 2026-12-22 every
+    face took the tangential part A (1 - n_d^2) / (2 delta) only, and nothing on a closed face's
+    share: for a flow along a wall at angle theta to x that is cos^2 theta of the shear on u_x,
+    and the same channels gave +12.3 / +5.6 / +2.7 % and +19.4 / +9.4 % (t = 3 s; first order)."""
     from ..numerics.plic import plane_alpha
 
     nd = grid.ndim
     h = np.asarray(grid.dx, dtype=float)
     cut = (geom.wall_area > 0.0) & (geom.open_frac > 0.0)
-    n = np.stack([np.where(cut, np.asarray(x), 0.0) for x in geom.wall_normal])  # into the fluid
+    crossed = cut & (geom.open_frac < 1.0)
+    n = np.stack([np.asarray(x) for x in geom.wall_normal])  # into the fluid
     # plic convention: the fluid is m . x <= alpha with m pointing out of it, m = -n
     m = -n
     alpha = np.asarray(plane_alpha(m, np.clip(geom.open_frac, 0.0, 1.0), tuple(h)))
     floor = delta_min * float(h.min())
-    c_lo, c_hi, r_lo, r_hi = [], [], [], []
+    c_lo, c_hi, keep = [], [], []
     for d in range(nd):
         tang = [a for a in range(nd) if a != d]
-        ffs = []
-        dists = []
+        ffs, dists = [], []
         for side in (0, 1):
             idx = [slice(None)] * nd
             idx[d] = slice(side, grid.shape[d] + side)
@@ -466,27 +462,16 @@ def wall_shear_cells(grid: Grid, geom: EmbeddedGeometry, delta_min: float = 0.1)
             ffs.append(ff)
             dists.append(np.maximum(np.where(ff < 1.0, 0.5 * corner, centre), floor))
         total = ffs[0] + ffs[1]
-        out_c, out_r = [], []
+        part = np.where(crossed, 1.0, 1.0 - n[d] ** 2)
+        out = []
         for ff, dist in zip(ffs, dists):
             share = np.where(cut & (total > 0.0), ff / np.where(total > 0.0, total, 1.0), 0.0)
-            c = np.where(share > 0.0, geom.wall_area * share / dist, 0.0)
-            out_c.append(c)
-            out_r.append(np.sqrt(share * c))
-        c_lo.append(out_c[0])
-        c_hi.append(out_c[1])
-        r_lo.append(out_r[0])
-        r_hi.append(out_r[1])
-    # a closed face of a cell the wall crosses lies in the solid, away from the wall: the
-    # normal strain across it (u = 0 there) would count the wall's shear a second time
-    keep = []
-    for d in range(nd):
-        ff = np.asarray(geom.face_frac[d], dtype=float)
-        lo = [slice(None)] * nd
-        hi = [slice(None)] * nd
-        lo[d], hi[d] = slice(0, -1), slice(1, None)
-        closed = (ff[tuple(lo)] <= 0.0) | (ff[tuple(hi)] <= 0.0)
-        keep.append(np.where(cut & closed & (geom.open_frac < 1.0), 0.0, 1.0))
-    return tuple(c_lo), tuple(c_hi), tuple(r_lo), tuple(r_hi), tuple(n[d] for d in range(nd)), tuple(keep)
+            out.append(np.where(share > 0.0, geom.wall_area * share * part / dist, 0.0))
+        c_lo.append(out[0])
+        c_hi.append(out[1])
+        closed = (ffs[0] <= 0.0) | (ffs[1] <= 0.0)
+        keep.append(np.where(crossed & closed, 0.0, 1.0))
+    return tuple(c_lo), tuple(c_hi), tuple(keep)
 
 
 def _face_centroid_offset(grid: Grid, geom: EmbeddedGeometry, d: int, e: int) -> np.ndarray:

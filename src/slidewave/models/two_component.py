@@ -46,8 +46,8 @@ class State(NamedTuple):
 
 class Geometry(NamedTuple):
     """Embedded-solid fractions (cut cells); all ones without solids. ``wall``: per cut cell
-    the geometry of the no-slip shear on its embedded wall, (c_lo, c_hi, r_lo, r_hi, n) per
-    axis (see ``grid.embedded.wall_shear_cells``); empty without solids. ``shear_inv``: per edge
+    the no-slip shear of its embedded wall, (c_lo, c_hi, keep) per axis (see
+    ``grid.embedded.wall_shear_cells``); empty without solids. ``shear_inv``: per edge
     pair the inverse centroid distances of the shear strains next to cut cells (1/m, see
     ``grid.embedded.shear_inverse_lengths``); empty: 1/h."""
     open_frac: jnp.ndarray
@@ -497,14 +497,14 @@ class Model:
         scale = jnp.sqrt(sum(jnp.sum((m * rho_face[d] * self.face_vol[d] * (jnp.abs(u_star[d]) / dt
                                                                            + abs(phys.gravity[d]))) ** 2)
                              for d, m in enumerate(mask)))
-        eta_solve, embedded, wall_x = eta, None, ()
+        eta_solve, embedded, keep = eta, None, ()
         if geom.has_solids:
-            # embedded no-slip walls: the shear to the wall's true position, implicit, on the
-            # cut faces (a diagonal drag and a coupling of the components), and no shear
-            # coupling into solid cells (zero there: the harmonic edge means across the wall
-            # vanish); open volumes: eta x open fraction scales the cell and edge dissipation volumes
+            # embedded no-slip walls: the shear to the wall's true position as an implicit drag
+            # on the cut faces, no normal strain across a closed face of a cut cell, and no
+            # shear coupling into solid cells (zero there: the harmonic edge means across the
+            # wall vanish); open volumes: eta x open fraction scales the cell and edge dissipation volumes
             eta_solve = jnp.where(geom.open_frac > 0, eta, 0.0)
-            embedded, wall_x = self.embedded_wall_shear(eta, geom)
+            embedded, keep = self.embedded_wall_shear(eta, geom)
         drag = self.wall_drag(u_rheo, p_rheo, alpha, eta) if self.frictions else None
         drag = _add_drag(drag, embedded)
         # without predictor steps, friction walls get a Picard pass below with the friction of the
@@ -518,31 +518,28 @@ class Model:
             tol = max(self.num.viscous_tol, tol)
         u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_star if x0 is None else x0,
                                           atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac,
-                                          shear_inv=geom.shear_inv, tol=tol, wall=wall, wall_x=wall_x)
+                                          shear_inv=geom.shear_inv, tol=tol, wall=wall, keep=keep)
         pre = jnp.asarray(0)
         if picard:  # one Picard pass: friction from the new sliding speed (O(dt^2) lag)
             pre = vinfo.iterations
             drag = _add_drag(self.wall_drag(u_visc, p_rheo, alpha, eta), embedded)
             u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_visc,
                                               atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac,
-                                              shear_inv=geom.shear_inv, wall=wall, wall_x=wall_x)
+                                              shear_inv=geom.shear_inv, wall=wall, keep=keep)
         return u_visc, eta, vinfo, pre
 
     def embedded_wall_shear(self, eta, geom: Geometry):
         """Implicit no-slip shear of embedded walls (``grid.embedded.wall_shear_cells``) with
-        each cut cell's own viscosity eta (Pa s): the diagonal drag eta (1 - n_d^2) c per face
-        (kg/s, both cells' walls summed) and the component coupling (g_lo, g_hi, n) of
-        ``numerics.viscous.wall_coupling``, g = sqrt(eta) r."""
-        c_lo, c_hi, r_lo, r_hi, n, keep = geom.wall
+        each cut cell's own viscosity eta (Pa s): the drag per face (kg/s, both cells' walls
+        summed) and the cells' normal-strain weights (``keep``) for the viscous operator."""
+        c_lo, c_hi, keep = geom.wall
         nd = self.grid.ndim
         drag = []
         for d in range(nd):
-            w = eta * (1.0 - n[d] ** 2)
             lo, hi = [(0, 0)] * nd, [(0, 0)] * nd
             lo[d], hi[d] = (0, 1), (1, 0)
-            drag.append(jnp.pad(w * c_lo[d], lo) + jnp.pad(w * c_hi[d], hi))
-        root = jnp.sqrt(jnp.maximum(eta, 0.0))
-        return tuple(drag), (tuple(root * r for r in r_lo), tuple(root * r for r in r_hi), tuple(n), tuple(keep))
+            drag.append(jnp.pad(eta * c_lo[d], lo) + jnp.pad(eta * c_hi[d], hi))
+        return tuple(drag), tuple(keep)
 
     def wall_drag(self, u, p, alpha, eta=None, u_reg: float = 1e-4):
         """Implicit Coulomb friction on friction walls (thesis II.3), per axis on faces (kg/s).

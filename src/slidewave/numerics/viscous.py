@@ -46,32 +46,11 @@ class VLevel(NamedTuple):
     inv_h: tuple  # 1/h per axis
     cmask: tuple  # mask of the next coarser level (ones on the coarsest)
     shear_inv: tuple = ()  # per pair (d, e): (1/L of du_d/dx_e, 1/L of du_e/dx_d); () = 1/h
-    wall_x: tuple = ()  # embedded walls' component coupling (g_lo, g_hi, n), see wall_coupling
+    keep: tuple = ()  # per axis: weight of the cells' normal strain (0: cut cells' closed faces); () = 1
 
 
 def _pairs(ndim):
     return [(d, e) for d in range(ndim) for e in range(d + 1, ndim)]
-
-
-def wall_coupling(wall_x, u):
-    """The off-diagonal part of the embedded walls' no-slip shear (``grid.embedded.
-    wall_shear_cells``): per cut cell a_d = g_lo u_lo + g_hi u_hi over its two d-faces, and
-    on each face -g n_d sum_(e != d) n_e a_e, the gradient of -sum_(d != e) n_d n_e a_d a_e / 2
-    (symmetric; with the diagonal drag (1 - n_d^2) eta c_f positive semi-definite).
-    g = sqrt(eta s c) per cell and side, n the wall normal (cell arrays per axis); u: faces."""
-    g_lo, g_hi, n = wall_x[:3]
-    nd = len(u)
-    a = [g_lo[d] * u[d][st.sl(nd, d, slice(None, -1))] + g_hi[d] * u[d][st.sl(nd, d, slice(1, None))]
-         for d in range(nd)]
-    s = sum(n[e] * a[e] for e in range(nd))
-    out = []
-    for d in range(nd):
-        cr = n[d] * (s - n[d] * a[d])
-        w = [(0, 0)] * nd
-        lo, hi = list(w), list(w)
-        lo[d], hi[d] = (0, 1), (1, 0)
-        out.append(-(jnp.pad(g_lo[d] * cr, lo) + jnp.pad(g_hi[d] * cr, hi)))
-    return out
 
 
 class ViscousOperator:
@@ -125,15 +104,13 @@ class ViscousOperator:
 
     def apply_raw(self, c: VLevel, u, wall=None):
         normal, hoop, shear = self.strain(c, u, wall)
-        if c.wall_x:  # cut cells: no normal strain across a closed face (the wall term has it)
-            normal = tuple(c.Kc * k * n for k, n in zip(c.wall_x[3], normal))
+        if c.keep:  # cut cells: no normal strain across a closed face (the wall drag has it)
+            normal = tuple(c.Kc * k * n for k, n in zip(c.keep, normal))
         else:
             normal = tuple(c.Kc * n for n in normal)
         hoop = c.Kh * hoop if self.axisym else None
         shear = tuple(k * s for k, s in zip(c.Ke, shear))
         v = self.strain_t(c, normal, hoop, shear)
-        if c.wall_x:
-            v = [x + y for x, y in zip(v, wall_coupling(c.wall_x, u))]
         return tuple(c.M[d] * u[d] + v[d] for d in range(self.ndim))
 
     def apply(self, c: VLevel, u):
@@ -216,10 +193,8 @@ def _volume(grid: Grid, staggered: tuple[int, ...]) -> np.ndarray:
 
 def _scaled(c: VLevel, s) -> VLevel:
     """The level's operator divided by s (masks, colours and spacings unchanged)."""
-    r = 1.0 / jnp.sqrt(s)  # the coupling is quadratic in g
-    wall_x = (tuple(g * r for g in c.wall_x[0]), tuple(g * r for g in c.wall_x[1])) + c.wall_x[2:] if c.wall_x else ()
     return c._replace(M=tuple(x / s for x in c.M), Kc=c.Kc / s, Kh=c.Kh / s, Ke=tuple(x / s for x in c.Ke),
-                      diag=tuple(x / s for x in c.diag), wall_x=wall_x)
+                      diag=tuple(x / s for x in c.diag))
 
 
 def _series(a, b):
@@ -313,7 +288,7 @@ class ViscousSolver:
         return _volume(self.grids[level], (d,))
 
     def _make(self, g: Grid, M, Kc, eta, mask, cmask, probe: bool = True, shear_inv: tuple = (),
-              wall_x: tuple = ()) -> VLevel:
+              keep: tuple = ()) -> VLevel:
         nd = g.ndim
         if g.axisymmetric:
             Kh = Kc / jnp.asarray(g.centers(0).reshape(-1, 1) ** 2)
@@ -325,7 +300,7 @@ class ViscousSolver:
         red = tuple(jnp.asarray(st.parity(g.face_shape(d)) == 0, dtype=jnp.float64) for d in range(nd))
         inv_h = tuple(1.0 / h for h in g.dx)
         ones = tuple(jnp.ones(g.face_shape(d)) for d in range(nd))
-        c = VLevel(tuple(M), Kc, Kh, Ke, tuple(mask), ones, red, inv_h, cmask, tuple(shear_inv), tuple(wall_x))
+        c = VLevel(tuple(M), Kc, Kh, Ke, tuple(mask), ones, red, inv_h, cmask, tuple(shear_inv), tuple(keep))
         return c._replace(diag=self._diag(c)) if probe else c
 
     def _diag(self, c: VLevel):
@@ -369,12 +344,11 @@ class ViscousSolver:
         return M, 2.0 * eta * jnp.asarray(_volume(g, ()))
 
     def levels(self, rho_face: tuple, eta, dt, mask: tuple, drag=None, vol_frac=None, shear_inv: tuple = (),
-               wall_x: tuple = ()):
+               keep: tuple = ()):
         """rho_face per axis (kg/m^3), eta at cells (Pa s), mask per axis (1 unknown);
         drag: optional per-axis implicit drag coefficients on faces (kg/s), added to the mass term;
-        shear_inv: the finest level's shear lengths next to cut cells (``VLevel.shear_inv``);
-        wall_x: the finest level's wall coupling (``wall_coupling``; the coarse levels, a
-        preconditioner, keep the diagonal drag only)."""
+        shear_inv, keep: the finest level's shear lengths and normal-strain weights next to cut
+        cells (``VLevel``; the coarse levels, a preconditioner, keep every normal strain)."""
         nd = self.grid.ndim
         out = []
         M, Kc = self._fine_terms(rho_face, eta, dt, drag, vol_frac)
@@ -393,7 +367,7 @@ class ViscousSolver:
             g = self.grids[lev]
             cmask = masks[lev + 1] if lev + 1 < self.nlev else tuple(jnp.ones(g.face_shape(d)) for d in range(nd))
             c = self._make(g, M, Kc, eta, masks[lev], cmask, shear_inv=shear_inv if lev == 0 else (),
-                           wall_x=wall_x if lev == 0 else ())
+                           keep=keep if lev == 0 else ())
             out.append(c)
             if lev + 1 < self.nlev:
                 # lumped Galerkin mass and volume-weighted arithmetic viscosity on the coarse grid
@@ -413,21 +387,21 @@ class ViscousSolver:
         return dt * lap * jnp.max(jnp.asarray([jnp.max(e / r) for e, r in zip(eta_f, rho_face)]))
 
     def solve(self, rho_face: tuple, eta, dt, mask: tuple, rhs: tuple, u_fixed: tuple, x0: tuple, atol=0.0,
-              drag=None, vol_frac=None, shear_inv: tuple = (), tol=None, wall=None, wall_x: tuple = ()):
+              drag=None, vol_frac=None, shear_inv: tuple = (), tol=None, wall=None, keep: tuple = ()):
         """Solve A u = rhs on the unknown faces, u = u_fixed on the fixed ones.
 
         rhs is the integrated right-hand side (N: rho V u*/dt + body forces V); ``tol`` (relative
         residual) overrides the solver's own for this solve; ``wall``: tangential velocities on
         the domain sides (``wall_pair``), whose shear goes to the right-hand side like the fixed
-        faces' values; ``wall_x``: the embedded walls' component coupling (``wall_coupling``).
-        Returns (u, SolveInfo).
+        faces' values; ``keep``: the cells' normal-strain weights next to cut cells
+        (``VLevel.keep``). Returns (u, SolveInfo).
         """
         tol = self.tol if tol is None else tol
         op = self.op
         g, nd = self.grid, self.grid.ndim
         M0, Kc0 = self._fine_terms(rho_face, eta, dt, drag, vol_frac)
         ones = tuple(jnp.ones(g.face_shape(d)) for d in range(nd))
-        fine = self._make(g, M0, Kc0, eta, mask, ones, probe=False, shear_inv=shear_inv, wall_x=wall_x)
+        fine = self._make(g, M0, Kc0, eta, mask, ones, probe=False, shear_inv=shear_inv, keep=keep)
         fixed = tuple((1.0 - m) * uf for m, uf in zip(mask, u_fixed))
         # a periodic axis' last face is not a boundary value: the first face's unknown sets it
         fixed = tuple(x.at[st.sl(x.ndim, d, -1)].set(0.0) if op.periodic[d] else x for d, x in enumerate(fixed))
@@ -438,7 +412,7 @@ class ViscousSolver:
         apply = lambda v: op.apply(fine, v)
 
         def multigrid(_):
-            lv = self.levels(rho_face, eta, dt, mask, drag, vol_frac, shear_inv, wall_x)
+            lv = self.levels(rho_face, eta, dt, mask, drag, vol_frac, shear_inv, keep)
             zeros = tuple(jnp.zeros_like(m) for m in lv[-1].mask)
             # a float32 cycle runs on coefficients scaled by the largest diagonal
             s = jnp.max(jnp.stack([jnp.max(x) for x in lv[0].diag]))
