@@ -229,8 +229,8 @@ def test_slide_into_water_over_cut_cells_stays_bounded_and_leaves_no_air():
     slides slower and its front reaches only x = 0.25 m by 0.6 s, short of the water line at
     0.33 m (0.325 m before); from here it reaches 0.35 m. The slower flow along the ramp also
     fills the toe's cut cell (open 0.26, where the slide meets the water line: sand, water and
-    the air that was there) more slowly, at the speed of the flow through it (0.016 m/s): 0.09
-    of it is still air at 0.6 s, 0.026 at 0.9 s (before: flushed by 0.6 s). The check of air
+    the air that was there) more slowly, at the speed of the flow through it (0.018 m/s): 0.087
+    of it is still air at 0.6 s, 0.021 at 0.9 s (before: flushed by 0.6 s). The check of air
     trapped under the slide therefore leaves out the two cells behind its front."""
     from slidewave.io.case import load_case
     from pathlib import Path

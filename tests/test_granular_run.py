@@ -418,7 +418,7 @@ def test_slope_below_the_friction_angle_creeps_at_nu_max(tmp_path, edge):
     velocity along the slope at a distance n from the ramp is g sin(theta) (h n - n^2 / 2) / nu_max
     (2.68 mm/s at the top). Mid-slope, away from the end walls, with the default edge viscosity
     ("layered" in granular runs) and with arithmetic edges the profile matches it: measured
-    surface speed -1.0 % (asserted 2 %), and within 2.5 % from n = 10 mm up (asserted 4 %; the
+    surface speed -1.3 % (asserted 2 %), and within 2.8 % from n = 10 mm up (asserted 4 %; the
     first cells above the cut cells are first order). Before the ramp took the no-slip of
     every velocity component (2026-12-22, ``grid.embedded.wall_shear_cells``): +0.7 % (-1.6 % at
     128x64) and within 2.7 %. The cut cells at the
@@ -460,7 +460,7 @@ def test_slope_below_the_friction_angle_creeps_at_nu_max(tmp_path, edge):
 def test_submerged_slope_creeps_on_its_buoyant_weight(tmp_path):
     """The creeping layer under water: gravity and the water's pressure gradient drive it with
     (rho_s - rho_w) g sin(theta), its viscosity is rho_s nu_max, so its surface moves at
-    (rho_s - rho_w) g sin(theta) h^2 / (2 rho_s nu_max) = 1.31 mm/s mid-slope. Measured -0.8 %
+    (rho_s - rho_w) g sin(theta) h^2 / (2 rho_s nu_max) = 1.31 mm/s mid-slope. Measured -1.1 %
     (+0.9 % before the ramp's no-slip shear of 2026-12-22)
     with the case's effective pressure II.35-36 (total minus the water's hydrostatic pressure,
     which lets the top cells yield a little), -1.2 % with the total pressure: below yield the
