@@ -435,9 +435,9 @@ def test_poiseuille_flow_between_oblique_cut_cell_walls(slope):
     45 deg every cut cell has the same shape and the error falls slowly). Until the walls took
     the no-slip of every velocity component (2026-12-22, ``grid.embedded.wall_shear_cells``) the
     same grids gave +12.3, +5.6, +2.7 % and +19.4, +9.4 % (t = 3 s): first order, a wall at
-    angle theta took cos^2 theta of the shear of a flow along it on u_x. At this step (nu dt /
-    h^2 = 13 at h = 1/16) the incremental projection approaches the steady state slowly, old
-    code and new: run on to t = 20 s the h = 1/16 channels give +2.53 % and -1.37 %."""
+    angle theta took cos^2 theta of the shear of a flow along it on u_x. The channel approaches
+    its steady state slowly, old code and new (not investigated; nu dt / h^2 = 13 at h = 1/16):
+    run on to t = 20 s the h = 1/16 channels give +2.53 % and -1.37 %."""
     errs = []
     for n in (16, 32):
         case, q_exact, _ = _inclined_channel(n, slope)
