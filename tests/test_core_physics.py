@@ -142,6 +142,33 @@ def test_hagen_poiseuille_axisymmetric():
     assert np.log2(errs[0] / errs[1]) > 1.8
 
 
+def test_hagen_poiseuille_past_an_embedded_pipe_wall():
+    """Axisymmetric pipe flow, periodic along z, the pipe wall an embedded solid at
+    R = 0.5 + 0.37 h (inside a cell): the flow rate converges to pi G R^4 / (8 nu) at second
+    order, +0.71 % and +0.19 % at 16 and 32 cells per metre. Before 2026-12-22 this case gave
+    NaN from the start: with gravity along the periodic axis the initial pressure's divergence
+    was round-off (6e-22 under jit) that the singular pressure system could not take up, and
+    CG chasing it broke down; the solve now has the projection's round-off floor."""
+    errs = []
+    for n in (16, 32):
+        h = 1.0 / n
+        R = 0.5 + 0.37 * h
+        mats = {"lo": {"density": 1000.0, "viscosity": {"model": "newtonian", "nu": 1.0}}}
+        case = make_case(domain={"mode": "axisymmetric", "lo": [0.0, 0.0], "hi": [1.0, 0.25], "cells": [n, 8]},
+                         materials=mats, boundaries={"x_lo": {"type": "axis"}, "y_lo": {"type": "periodic"},
+                                                     "y_hi": {"type": "periodic"}},
+                         physics={"gravity": [0.0, 1e-3]}, initial={"background": "lo", "regions": []},
+                         solids=[{"shape": "box", "lo": [R, 0.0], "hi": [1.0, 0.25]}],
+                         time={"end": 3.0, "dt_max": 0.05, "dt_init": 0.05, "cfl": 0.5})
+        model, geom, s, infos = simulate(case)
+        assert all(bool(i.finite) and bool(i.v_ok) for i in infos)
+        r = model.grid.centers(0)
+        q = np.sum(np.asarray(s.u[1])[:, 0] * np.asarray(geom.face_frac[1])[:, 0] * r * h)  # per radian
+        errs.append(q / (1e-3 * R ** 4 / 16.0) - 1.0)
+    print("embedded pipe wall flow-rate errors", errs)
+    assert 0 < errs[1] < 0.005 and np.log2(errs[0] / errs[1]) > 1.7, errs
+
+
 def test_taylor_green_decay_second_order():
     """u = sin x cos y e^{-2 nu t} on a periodic [0, 2 pi]^2; dt ~ h^2 so the error is spatial."""
     errs = []

@@ -701,7 +701,11 @@ class Model:
         if any(self.psolve.periodic):
             ug = [st.sync_faces(x, d) if self.psolve.periodic[d] else x for d, x in enumerate(ug)]
         T = face_conductance(g, self.sides, rho_f, geom.face_frac, 1.0)
-        phi, info = self.psolve.solve(T, geom.open_frac <= 0.0, -divergence(g, tuple(ug), geom.face_frac))
+        # floor near round-off of the fluxes, as in ``project``: where g needs no pressure (gravity
+        # along a periodic axis past a cut-cell wall) the divergence is round-off, 1e-22, that a
+        # singular system cannot take up, and CG chasing it broke down to NaN
+        atol = ROUNDOFF_FLOOR * flux_scale(g, tuple(ug), geom.face_frac)
+        phi, info = self.psolve.solve(T, geom.open_frac <= 0.0, -divergence(g, tuple(ug), geom.face_frac), atol=atol)
         return phi
 
     def volumes(self, alpha, geom: Geometry):
