@@ -504,7 +504,7 @@ class Model:
             # shear coupling into solid cells (zero there: the harmonic edge means across the
             # wall vanish); open volumes: eta x open fraction scales the cell and edge dissipation volumes
             eta_solve = jnp.where(geom.open_frac > 0, eta, 0.0)
-            embedded, keep = self.embedded_wall_shear(eta, geom)
+            embedded, keep = self.embedded_wall_drag(eta, geom), geom.wall[2]
         drag = self.wall_drag(u_rheo, p_rheo, alpha, eta) if self.frictions else None
         drag = _add_drag(drag, embedded)
         # without predictor steps, friction walls get a Picard pass below with the friction of the
@@ -528,18 +528,11 @@ class Model:
                                               shear_inv=geom.shear_inv, wall=wall, keep=keep)
         return u_visc, eta, vinfo, pre
 
-    def embedded_wall_shear(self, eta, geom: Geometry):
-        """Implicit no-slip shear of embedded walls (``grid.embedded.wall_shear_cells``) with
-        each cut cell's own viscosity eta (Pa s): the drag per face (kg/s, both cells' walls
-        summed) and the cells' normal-strain weights (``keep``) for the viscous operator."""
-        c_lo, c_hi, keep = geom.wall
-        nd = self.grid.ndim
-        drag = []
-        for d in range(nd):
-            lo, hi = [(0, 0)] * nd, [(0, 0)] * nd
-            lo[d], hi[d] = (0, 1), (1, 0)
-            drag.append(jnp.pad(eta * c_lo[d], lo) + jnp.pad(eta * c_hi[d], hi))
-        return tuple(drag), tuple(keep)
+    def embedded_wall_drag(self, eta, geom: Geometry):
+        """Implicit no-slip drag of embedded walls per face (kg/s; ``grid.embedded.wall_shear_cells``):
+        the two cells' walls beside each face, each with its cut cell's own viscosity eta (Pa s)."""
+        c_lo, c_hi, _ = geom.wall
+        return tuple(st.pad0(eta * c_lo[d], d, 0, 1) + st.pad0(eta * c_hi[d], d, 1, 0) for d in range(self.grid.ndim))
 
     def wall_drag(self, u, p, alpha, eta=None, u_reg: float = 1e-4):
         """Implicit Coulomb friction on friction walls (thesis II.3), per axis on faces (kg/s).
