@@ -189,6 +189,12 @@ def test_cells_not_divisible_by_4():
      "a friction wall (mu_wall) cannot also move"),
     (["boundaries.x_lo={type='inlet', component='water', velocity=0.5, tangential_velocity=[0.1, 0.2]}"],
      "boundaries.x_lo.tangential_velocity", "needs 1 entries, one per tangential axis (y)"),
+    (["physics.pressure_reference=[0.5,0.45]"], "physics.pressure_reference",
+     "p = 0 on the open side y_hi already fixes the pressure's level"),
+    (["boundaries.y_hi={type='no_slip'}", "physics.pressure_reference=[0.5]"], "physics.pressure_reference",
+     "needs 2 entries"),
+    (["boundaries.y_hi={type='no_slip'}", "physics.pressure_reference=[0.5,7.0]"], "physics.pressure_reference",
+     "point outside the domain"),
 ])
 def test_other_rules(overrides, field, part):
     msg = error_of(overrides=overrides)

@@ -48,6 +48,32 @@ def test_water_air_at_rest_stays_at_rest(level):
         assert np.abs(np.asarray(s.p) - exact[None, :]).max() / exact.max() < 1e-8
 
 
+def test_pressure_reference_sets_the_level_of_a_closed_box():
+    """Water under air in a closed box (no open side): the pressure's level is free, the
+    solver's own a zero mean over the cells. With ``physics.pressure_reference`` in the air,
+    p = 0 there and p is the same field otherwise (a constant apart, 1e-9 relative) after 5
+    steps, the same velocity (1e-12 m/s); inside the water it is then the water's weight below the
+    reference, as under an open top. A point inside a solid is a case error."""
+    from slidewave.io.case import CaseError
+
+    base = dict(initial={"background": "air", "regions": [{"component": "water", "shape": "below", "level": 0.25}]},
+                time={"end": 1.0, "dt_max": 0.02, "dt_init": 0.02})
+    _, _, s0, _ = simulate(make_case(**base), n_steps=5)
+    model, _, s1, _ = simulate(make_case(**base, physics={"pressure_reference": [0.5, 0.45]}), n_steps=5)
+    p0, p1 = np.asarray(s0.p), np.asarray(s1.p)
+    assert p1[model.phys.pressure_ref] == 0.0 and model.phys.pressure_ref == (16, 14)
+    shift = p1 - p0
+    assert np.ptp(shift) < 1e-9 * np.abs(p0).max() and abs(shift.mean()) > 100.0
+    assert max(float(np.abs(np.asarray(a) - np.asarray(b)).max()) for a, b in zip(s0.u, s1.u)) < 1e-12
+    z = model.grid.centers(1)
+    exact = np.where(z > 0.25, 1.0 * G * (z[14] - z), 1.0 * G * (z[14] - 0.25) + 1000.0 * G * (0.25 - z))
+    assert np.abs(p1 - exact[None, :]).max() < 1e-8 * 1000.0 * G * 0.25
+    solid = make_case(**base, physics={"pressure_reference": [0.5, 0.05]},
+                      solids=[{"shape": "box", "lo": [0.0, 0.0], "hi": [1.0, 0.1]}])
+    with pytest.raises(CaseError, match="physics.pressure_reference: the point lies inside a solid"):
+        build(solid)
+
+
 def _channel_case(cells, nu_lo, nu_hi=None, interface=None, G_x=1e-3, dt=0.25, axisym=False, end=None):
     mats = {"lo": {"density": 1000.0, "viscosity": {"model": "newtonian", "nu": nu_lo}}}
     regions = []

@@ -269,6 +269,15 @@ def inlets_in_solids(case, grid: Grid, geom: Geometry) -> list[str]:
     return out
 
 
+def _pressure_ref(case, grid: Grid):
+    """Index of the cell holding ``physics.pressure_reference`` (None without one)."""
+    x = case.physics.pressure_reference
+    if x is None:
+        return None
+    return tuple(int(np.clip(np.floor((x[d] - grid.lo[d]) / grid.dx[d]), 0, grid.shape[d] - 1))
+                 for d in range(grid.ndim))
+
+
 def build(case):
     """Model, geometry and initial state for a case."""
     grid = case.grid()
@@ -280,7 +289,7 @@ def build(case):
                    lode_strain_rate=case.physics.lode_strain_rate,
                    wall_normal_stress=case.physics.wall_normal_stress,
                    open_total_pressure=_open_total_pressure(case),
-                   p_hydrostatic=hydrostatic_pore_pressure(case, grid))
+                   p_hydrostatic=hydrostatic_pore_pressure(case, grid), pressure_ref=_pressure_ref(case, grid))
     t = case.time
     num = Numerics(cfl=t.cfl, dt_max=t.dt_max, dt_init=t.dt_init, viscous_cfl=t.viscous_cfl,
                    tol=case.solver.tol, viscous_tol=case.solver.viscous_tol, max_iter=case.solver.max_iter,
@@ -291,6 +300,10 @@ def build(case):
     geom = build_geometry(case, grid)
     fills = region_fills(case, grid)
     check_open_volume(case, geom, fills)
+    if phys.pressure_ref is not None and not float(geom.open_frac[phys.pressure_ref]) > 0.0:
+        from .io.case import CaseError
+        raise CaseError.make("physics.pressure_reference", "the point lies inside a solid",
+                             shown=str(list(case.physics.pressure_reference)), allowed="a point in the open fluid")
     frac, u = initial_fields(case, grid, components, region_open_fills(case, grid, geom, fills))
     alpha = frac[1:] * (np.asarray(geom.open_frac) > 0)[None]
     u = [np.asarray(x) * np.asarray(geom.face_frac[d] > 0) for d, x in enumerate(u)]

@@ -546,9 +546,16 @@ class Physics(_Model):
                                                      "(total_minus_hydrostatic only)")
     free_surface: Vec | None = Field(None, description="a point x0 on the free surface of the pore fluid, one number "
                                                        "per axis (m), where p_hs = 0 (II.35)")
+    pressure_reference: Vec | None = Field(
+        None, description="a point (one number per axis, m) in the open fluid where p = 0, for a domain without an "
+                          "open side (walls and periodic sides only), e.g. in the air above a slide. Such a domain "
+                          "leaves the pressure's level free (the solver's is a zero mean over the cells), and a "
+                          "granular rheology takes its yield stress from the pressure itself; with an open side "
+                          "p = 0 there already")
     basal_pressure: Literal["cell", "wall"] = Field(
         "wall", description='"wall" (default) or "cell": "wall" evaluates the rheology of cells next to a no-slip or '
-                            'friction wall that gravity points at with the pressure at the wall (p + rho g h/2) '
+                            'friction wall (a domain side or an embedded solid) that gravity points at with the '
+                            'pressure at the wall (p + rho g h/2) '
                             'and gives wall edges the mean viscosity of the two cells beside them (cases with a '
                             'granular material only), so layers one or two cells thick keep their basal friction; '
                             '"cell" uses the cell-centre pressure and harmonic wall edges (the behaviour before the '
@@ -886,6 +893,16 @@ class Case(_Model):
                 raise _invalid("total_minus_hydrostatic needs a point on the free surface", None,
                                f"{n} numbers (m)", "physics.free_surface")
             _need_len(ph.free_surface, n, "physics.free_surface")
+        if ph.pressure_reference is not None:
+            _need_len(ph.pressure_reference, n, "physics.pressure_reference")
+            opened = [side for side in self.sides if getattr(self.boundaries, side).type == "open"]
+            if opened:
+                raise _invalid(f"p = 0 on the open side {opened[0]} already fixes the pressure's level",
+                               list(ph.pressure_reference), "no pressure_reference with an open side",
+                               "physics.pressure_reference")
+            if not _inside(ph.pressure_reference, self.domain):
+                raise _invalid("point outside the domain", list(ph.pressure_reference),
+                               _domain_summary(self.domain), "physics.pressure_reference")
         if self.physics.gravity is None or len(self.physics.gravity) != n:
             got = None if self.physics.gravity is None else list(self.physics.gravity)
             raise _invalid(f"needs {n} entries", got, f"{n} numbers (m/s2)", "physics.gravity")

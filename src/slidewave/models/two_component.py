@@ -111,6 +111,9 @@ class Physics:
     # per axis (lo, hi): open sides whose inflow sees the atmosphere's total pressure (see
     # Model.pressure_gradient); () = all of them
     open_total_pressure: tuple = ()
+    # index of the cell where p = 0 in a domain without an open side (physics.pressure_reference);
+    # None: the pressure solver's own level (zero mean over the open cells)
+    pressure_ref: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -615,7 +618,14 @@ class Model:
         phi, pinfo = self.psolve.solve(T, geom.open_frac <= 0.0, b, atol=atol,
                                        tol=None if tol is None else max(self.num.tol, tol))
         u_new = gradient_update(g, self.sides, u_visc, phi, rho_proj, geom.face_frac, dt)
-        return u_new, s.p + phi, pinfo
+        return u_new, self.pin_pressure(s.p + phi), pinfo
+
+    def pin_pressure(self, p):
+        """p (Pa) shifted to 0 at ``physics.pressure_ref``: the level a domain without an open side
+        leaves free (only the rheology sees it); unchanged without a reference."""
+        if self.phys.pressure_ref is None:
+            return p
+        return p - p[self.phys.pressure_ref]
 
     def pressure_gradient(self, p, u=None):
         """grad p on faces (Pa/m); 0 on walls. Beyond open sides p is the atmosphere's static
@@ -699,7 +709,7 @@ class Model:
         # singular system cannot take up, and CG chasing it broke down to NaN
         atol = ROUNDOFF_FLOOR * flux_scale(g, tuple(ug), geom.face_frac)
         phi, info = self.psolve.solve(T, geom.open_frac <= 0.0, -divergence(g, tuple(ug), geom.face_frac), atol=atol)
-        return phi
+        return self.pin_pressure(phi)
 
     def volumes(self, alpha, geom: Geometry):
         """Volume of each component including the background (m^3; m^2 per m in 2D planar)."""
