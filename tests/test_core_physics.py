@@ -484,8 +484,10 @@ def test_poiseuille_flow_between_oblique_cut_cell_walls(slope):
     """Steady flow between two walls at 26.6 deg (slope 1/2) and 45 deg to the grid, cut cells
     on both: the flow rate through every vertical section is the same (to round-off) and within
     1.5 % of G W^3 / (12 nu) at h = 1/32 (14 and 11 cells across). Measured, h = 1/16, 1/32,
-    1/64: 26.6 deg +2.8, +0.51, +0.08 % (order 2.4, 2.7), 45 deg -1.36, -1.24, -0.95 % (along
-    45 deg every cut cell has the same shape and the error falls slowly). Until the walls took
+    1/64: 26.6 deg +2.51, +0.44 % (order 2.5), 45 deg -1.33, -1.24 % on the two coarser (along
+    45 deg every cut cell has the same shape and the error falls slowly); before the shear
+    lengths wrapped at the periodic seams (2026-12-22) +2.8, +0.51, +0.08 % and -1.36, -1.24,
+    -0.95 %. Until the walls took
     the no-slip of every velocity component (2026-12-22, ``grid.embedded.wall_shear_cells``) the
     same grids gave +12.3, +5.6, +2.7 % and +19.4, +9.4 % (t = 3 s): first order, a wall at
     angle theta took cos^2 theta of the shear of a flow along it on u_x. The channel approaches

@@ -249,6 +249,111 @@ def test_embedded_wall_drag_of_a_wall_inside_a_cell_row(frac):
     assert all(np.all(c[:, others] == 0) for c in c_lo + c_hi)
 
 
+def test_cut_cell_strain_rate_of_a_wall_on_a_grid_line_is_the_domain_walls():
+    """A solid below a grid line: the velocity gradient the rheology sees in the cells above
+    it (``embedded_wall_gradient``) is the one of the same flow over a no-slip domain wall
+    (ghost-cell gradient 2 u / h at the wall) to round-off, for a random velocity field. The
+    plain differences (u = 0 on the faces in the solid, at the grid spacing) take half the
+    shear at the wall."""
+    import jax.numpy as jnp
+
+    from slidewave.grid.embedded import shear_inverse_lengths, wall_shear_cells, wall_strain_cells
+    from slidewave.numerics.kinematics import embedded_wall_gradient, velocity_gradient
+
+    rng = np.random.default_rng(7)
+    walls = (("no_slip", "no_slip"), ("no_slip", "no_slip"))
+    g_emb = Grid((8, 8), (0.0, 0.0), (1.0, 1.0))
+    g_dom = Grid((8, 6), (0.0, 0.25), (1.0, 1.0))
+    geo = embed(g_emb, {"shape": "box", "lo": [-1.0, -1.0], "hi": [2.0, 0.25]})
+    ux = rng.normal(size=(9, 6))
+    uy = rng.normal(size=(8, 7))
+    ux[[0, -1]] = 0.0
+    uy[:, [0, -1]] = 0.0
+    u_dom = (jnp.asarray(ux), jnp.asarray(uy))
+    u_emb = (jnp.asarray(np.concatenate([np.zeros((9, 2)), ux], axis=1)),
+             jnp.asarray(np.concatenate([np.zeros((8, 2)), uy], axis=1)))
+    assert np.all(np.asarray(geo.face_frac[1])[:, :3] == 0) and np.all(np.asarray(geo.face_frac[0])[:, :2] == 0)
+    L_dom = np.asarray(velocity_gradient(g_dom, walls, u_dom))
+    L_plain = velocity_gradient(g_emb, walls, u_emb)
+    L_emb = np.asarray(embedded_wall_gradient(
+        g_emb, walls, u_emb, L_plain, tuple(jnp.asarray(f) for f in geo.face_frac),
+        tuple(tuple(jnp.asarray(x) for x in part) for part in wall_shear_cells(g_emb, geo)),
+        tuple(tuple(jnp.asarray(x) for x in part) if isinstance(part, tuple) else jnp.asarray(part)
+              for part in wall_strain_cells(g_emb, geo)),
+        tuple(tuple(jnp.asarray(x) for x in pair) for pair in shear_inverse_lengths(g_emb, geo))))
+    assert np.abs(L_emb[:, 2:] - L_dom).max() < 1e-13 * np.abs(L_dom).max()
+    # the plain differences take u / h at the wall for the ghost's 2 u / h: short by the mean
+    # of the row's two x-face velocities over 2 h
+    short = L_dom[:, 0, 0, 1] - np.asarray(L_plain)[:, 2, 0, 1]
+    assert np.allclose(short, 0.5 * (ux[:-1, 0] + ux[1:, 0]) / (2 * 0.125), rtol=1e-12, atol=0)
+
+
+def test_cut_cell_strain_rate_of_a_shear_flow_along_an_oblique_wall():
+    """A simple shear u = S z t along a wall at 35 deg to the grid (slope 0.7, doubly periodic
+    40 x 28 cells; z the distance from the wall, t along it), its face velocities taken at
+    the centroids of the faces' open parts: ||D|| = S / 2 everywhere. In the cut cells whose
+    open fraction is at least 0.3 the strain rate the rheology sees (``Model.velocity_gradient``)
+    is within 1.5 % of it (measured 0.986 ... 1.000, the same in every copy of a cell's shape,
+    at the periodic seams too), and off the cut cells it is exact (1e-12). The plain
+    differences (u = 0 on closed faces at the grid spacing, open faces as if at their centres)
+    give 0.42 ... 0.97 of it there. Slivers (open < 0.3) stay below (0.35 at the least): their
+    wall distance is floored at 0.1 h, as in the wall drag they balance. Until the shear
+    lengths wrapped at periodic seams (2026-12-22) the cut cells at the seam gave 0.96 where
+    their copies gave 1.000."""
+    from helpers import make_case
+
+    from slidewave.grid.embedded import _face_centroid_offset, embed
+    from slidewave.grid.shapes import shape_from_spec
+    from slidewave.numerics.kinematics import strain_rate_norm, velocity_gradient
+    from slidewave.runner import _shape_dict, build
+
+    slope, Lx, Ly, band, off = 0.7, 0.1, 0.07, 0.015, 0.0123
+    th = np.arctan(slope)
+    solids = []
+    for j in range(-4, 3):
+        lo, hi = off + j * Ly, off + band + j * Ly
+        pts = [[-0.01, -0.01 * slope + lo], [0.11, 0.11 * slope + lo], [0.11, 0.11 * slope + hi],
+               [-0.01, -0.01 * slope + hi]]
+        if max(q[1] for q in pts) > 0 and min(q[1] for q in pts) < Ly:
+            solids.append({"shape": "polygon", "points": pts})
+    case = make_case(domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [Lx, Ly], "cells": [40, 28]},
+                     boundaries={k: {"type": "periodic"} for k in ("x_lo", "x_hi", "y_lo", "y_hi")},
+                     solids=solids)
+    model, geom, _, _ = build(case)
+    g = model.grid
+    eg = embed(g, [shape_from_spec(_shape_dict(x), 2, False) for x in case.solids])
+    S, t = 30.0, np.array([np.cos(th), np.sin(th)])
+    u = []
+    for d in range(2):
+        X, Y = np.meshgrid(g.nodes(0) if d == 0 else g.centers(0), g.nodes(1) if d == 1 else g.centers(1),
+                           indexing="ij")
+        shift = _face_centroid_offset(g, eg, d, 1 - d)
+        X, Y = (X + shift, Y) if d == 1 else (X, Y + shift)
+        z = ((Y - slope * X - off - band) % Ly) * np.cos(th)  # 0 ... Ly cos: the open gap above the band
+        u.append(jnp_array(S * z * t[d] * (np.asarray(geom.face_frac[d]) > 0)))
+    # cut cells on the band's top (wall normal up): the shear's wall. On its underside the flow
+    # is not at rest (u = S z reaches the next band), so those cells are not counted
+    bottom = (np.asarray(geom.wall_cells[1]) > 0) & (np.asarray(geom.wall_cells[0][1]) > 0)
+    X, Y = np.meshgrid(g.centers(0), g.centers(1), indexing="ij")
+    zc = ((Y - slope * X - off - band) % Ly) * np.cos(th)
+    of = np.asarray(geom.open_frac)
+    ratio = np.asarray(strain_rate_norm(model.velocity_gradient(tuple(u), geom))) / (S / 2)
+    plain = np.asarray(strain_rate_norm(velocity_gradient(g, model.sides, tuple(u)))) / (S / 2)
+    big = bottom & (of >= 0.3)
+    inner = (of == 1) & (np.asarray(geom.wall_cells[1]) == 0) & (zc > 0.004) & (zc < 0.03)
+    print(f"cut cells open >= 0.3: ||D|| / (S/2) {ratio[big].min():.4f} ... {ratio[big].max():.4f} "
+          f"(plain {plain[big].min():.3f} ... {plain[big].max():.3f}), slivers {ratio[bottom & (of < 0.3)].min():.3f}")
+    assert big.sum() > 40 and np.abs(ratio[big] - 1.0).max() < 0.015
+    assert np.abs(ratio[inner] - 1.0).max() < 1e-12
+    assert plain[big].min() < 0.5
+
+
+def jnp_array(x):
+    import jax.numpy as jnp
+
+    return jnp.asarray(x)
+
+
 def test_ramp_apertures_are_smooth():
     """30 degree ramp: apertures follow the wall height linearly (no staircase)."""
     g = Grid((128, 64), (0.0, 0.0), (2.0, 1.0))

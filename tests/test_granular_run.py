@@ -215,6 +215,46 @@ def test_incline_bagnold_matches_analytic_mu_I_profile():
     assert np.max(np.abs(np.asarray(state.u[1]))) < 1e-8 * ux.max()
 
 
+def test_bagnold_profile_over_an_embedded_floor_inside_a_cell_row():
+    """examples/incline_bagnold.toml with its no-slip base an embedded solid whose top lies
+    0.37 h above a grid line (4 x 48 cells of 0.5 mm on 24 mm, the layer 19.8 mm deep, 10 s
+    from rest): the profile is the analytic mu(I) one within 1 % of the surface speed at every
+    open cell (the cut cells at the centroids of their open parts). Measured -0.44 %. The cut
+    cells' strain rate sees the wall (``embedded_wall_gradient``); before it did (2026-12-22)
+    their plain differences took u = 0 on the faces in the solid at the grid spacing, the
+    granular viscosity eta = mu p / (2 ||D||) came out stiff at the wall and the surface ran
+    14.3 % slow (8.1 % with the floor on a grid line)."""
+    import tomllib
+
+    from helpers import simulate
+
+    from slidewave.io.case import parse_case
+
+    raw = tomllib.loads((examples_dir() / "incline_bagnold.toml").read_text())
+    H, ny = 0.024, 48
+    dy = H / ny
+    b = 0.004 + 0.37 * dy
+    raw["domain"].update(hi=[0.02, H], cells=[4, ny])
+    raw["solids"] = [{"shape": "box", "lo": [-0.01, -0.01], "hi": [0.03, b]}]
+    raw["probes"] = []
+    case = parse_case(raw)
+    model, geom, state, infos = simulate(case)
+    gx, gz = case.gravity
+    ux = np.asarray(state.u[0])[:-1].mean(axis=0)
+    of = np.asarray(geom.open_frac)[0]
+    z = model.grid.centers(1)
+    zc = np.where(of < 1, b + 0.5 * (z + 0.5 * dy - b), z)  # centroid of the cut cells' open part
+    mat = case.materials["sand"].viscosity
+    exact = bagnold_profile(zc - b, H - b, gx / -gz, -gz, mat["mu1"], mat["mu2"], mat["I0"], mat["d"])
+    sel = of > 0
+    err = np.max(np.abs(ux - exact)[sel]) / exact.max()
+    print(f"Bagnold over an embedded floor: max error {100 * err:.3f} % of {exact.max():.4f} m/s, "
+          f"surface {100 * (ux[-1] / exact[-1] - 1):+.2f} %, {len(infos)} steps")
+    assert err < 0.01
+    assert abs(infos[-1].umax - infos[-200].umax) / infos[-1].umax < 1e-3
+    assert np.all(ux[~sel] == 0.0)
+
+
 def test_effective_pressure_total_minus_hydrostatic_is_buoyant_weight():
     """II.35-36: a sand layer under 0.25 m of water at rest. With p_s = p_tot - rho_w g (z0 - z)
     the effective pressure in the sand is its buoyant weight (rho_s - rho_w) g (z_top - z) plus

@@ -17,7 +17,8 @@ import numpy as np
 from . import __version__
 from .grid.mac import Grid
 from .models.two_component import Geometry, Inlet, Model, Numerics, Physics, State, edge_mean
-from .numerics.kinematics import cell_velocity, strain_rate_norm, velocity_gradient
+from .numerics.boundary import periodic_axes
+from .numerics.kinematics import cell_velocity, strain_rate_norm
 
 
 class SimulationError(Exception):
@@ -131,14 +132,20 @@ def _shape_dict(s) -> dict:
 def build_geometry(case, grid: Grid) -> Geometry:
     if not case.solids:
         return Geometry(jnp.ones(grid.shape), tuple(jnp.ones(grid.face_shape(d)) for d in range(grid.ndim)))
-    from .grid.embedded import embed, shear_inverse_lengths, wall_shear_cells
+    from .grid.embedded import embed, shear_inverse_lengths, wall_shear_cells, wall_strain_cells
     from .grid.shapes import shape_from_spec
 
     shapes = [shape_from_spec(_shape_dict(s), grid.ndim, grid.axisymmetric) for s in case.solids]
     eg = embed(grid, shapes)
     return Geometry(jnp.asarray(eg.open_frac), tuple(jnp.asarray(f) for f in eg.face_frac),
                     tuple(tuple(jnp.asarray(x) for x in part) for part in wall_shear_cells(grid, eg)),
-                    tuple(tuple(jnp.asarray(x) for x in pair) for pair in shear_inverse_lengths(grid, eg)))
+                    tuple(tuple(jnp.asarray(x) for x in pair)
+                          for pair in shear_inverse_lengths(grid, eg, periodic=periodic_axes(_sides(case)))),
+                    _as_jax(wall_strain_cells(grid, eg)))
+
+
+def _as_jax(tree):
+    return tuple(_as_jax(x) if isinstance(x, tuple) else jnp.asarray(x) for x in tree)
 
 
 def region_fills(case, grid: Grid) -> list[np.ndarray]:
@@ -392,8 +399,8 @@ def make_field_fn(model: Model, components):
         # no component inside a solid: the background's 1 - sum would put it there (air in a ramp)
         a = model.full_fractions(s.alpha) * (geom.open_frac > 0)[None]
         rho = model.density(s.alpha)
-        L = velocity_gradient(g, model.sides, s.u, model.wall_velocity(s.t))
-        eta = model.viscosity(s.alpha, s.u, s.p, D=0.5 * (L + jnp.swapaxes(L, -1, -2)))
+        L = model.velocity_gradient(s.u, geom, model.wall_velocity(s.t))
+        eta = model.viscosity(s.alpha, s.u, s.p, D=0.5 * (L + jnp.swapaxes(L, -1, -2)), geom=geom)
         out = {f"alpha.{c}": a[k] for k, c in enumerate(components)}
         out.update(p=s.p, u=cell_velocity(g, s.u), rho=rho, nu=eta / rho, D_norm=strain_rate_norm(L))
         return out

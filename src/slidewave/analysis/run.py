@@ -24,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..io.atomic import atomic_write_text
-from ..numerics.kinematics import slide_velocity_gradient, velocity_gradient
+from ..numerics.kinematics import slide_velocity_gradient
 from .granular import dissipation_by_lode, granular_fields
 from .profile import pile_profile, write_profile_csv
 
@@ -58,11 +58,11 @@ class RunAnalysis:
 
         def fields(s):
             wall = model.wall_velocity(s.t)
-            L = velocity_gradient(g, model.sides, s.u, wall)
+            L = model.velocity_gradient(s.u, geom, wall)
             D = 0.5 * (L + jnp.swapaxes(L, -1, -2))
             a = model.full_fractions(s.alpha)[k_slide]
             mu = rheo.mu(D, model.effective_pressure(s.p)) if hasattr(rheo, "mu") else 0.0
-            eta = model.viscosity(s.alpha, s.u, s.p, D=D)
+            eta = model.viscosity(s.alpha, s.u, s.p, D=D, geom=geom)
             f = granular_fields(D, eta, a, mu)
             Ls = slide_velocity_gradient(g, model.sides, s.u, a, wall=wall)
             f["lode_angle_slide"] = granular_fields(0.5 * (Ls + jnp.swapaxes(Ls, -1, -2)), eta, a, mu)["lode_angle"]

@@ -44,7 +44,7 @@ from .regions import (_CHUNK, _arc_integrals, _coerce, _cyl_disk, _finish, _snap
 from .shapes import Below, Box, Cylinder, Plane, Ring, Shape, Sphere
 
 __all__ = ["solid_fractions", "open_fill_fraction", "wall_area", "wall_normals", "embed", "EmbeddedGeometry",
-           "wall_shear_cells", "shear_inverse_lengths"]
+           "wall_shear_cells", "wall_strain_cells", "shear_inverse_lengths"]
 
 
 def _shapes(grid: Grid, shapes) -> tuple[Shape, ...]:
@@ -426,9 +426,10 @@ def wall_shear_cells(grid: Grid, geom: EmbeddedGeometry, delta_min: float = 0.1)
     strain along d.
 
     Poiseuille flow between two cut-cell walls (tests/test_core_physics.py), flow rate against
-    G W^3 / (12 nu) at h = 1/16, 1/32, 1/64 (t = 1 s): a channel at 26.6 deg +2.8 / +0.51 /
-    +0.08 % (order 2.4, 2.7), at 45 deg -1.36 / -1.24 / -0.95 % (along 45 deg every cut cell
-    has the same shape and the error falls slowly); with the normal strains across closed faces
+    G W^3 / (12 nu) at h = 1/16, 1/32 (t = 1 s): a channel at 26.6 deg +2.51 / +0.44 %
+    (order 2.5), at 45 deg -1.33 / -1.24 % (along 45 deg every cut cell has the same shape and
+    the error falls slowly; before ``shear_inverse_lengths`` wrapped at periodic seams, with
+    h = 1/64: +2.8 / +0.51 / +0.08 % and -1.36 / -1.24 / -0.95 %); with the normal strains across closed faces
     kept, -1.8 / -1.3 % and -5.4 / -4.0 % on the two coarser (t = 3 s). Until 2026-12-22 every
     face took the tangential part A (1 - n_d^2) / (2 delta) only, and nothing on a closed face's
     share: for a flow along a wall at angle theta to x that is cos^2 theta of the shear on u_x,
@@ -474,6 +475,54 @@ def wall_shear_cells(grid: Grid, geom: EmbeddedGeometry, delta_min: float = 0.1)
     return tuple(c_lo), tuple(c_hi), tuple(keep)
 
 
+def wall_strain_cells(grid: Grid, geom: EmbeddedGeometry) -> tuple:
+    """Per cut cell, what its strain rate and its wall pressure need of its embedded wall:
+    (normal, inv_area, centre_dist, skew).
+
+    normal: tuple over the axes of the unit wall normal into the fluid; inv_area: 1 / the
+    wall's area (1/m^2, per radian if axisymmetric); centre_dist: the distance (m) of the cell
+    centre, where its pressure lives, from the wall's plane (``wall_shear_cells``), negative
+    where the centre lies in the solid; skew[d][e] (d != e; 0 for d == e): the difference
+    along e of the open-part centroids of the cell's upper and lower d-faces over h_d, so that
+    the difference of two face velocities spans du_d/dx_d + skew du_d/dx_e. All 0 off the cut
+    cells of ``wall_shear_cells``.
+
+    With its (c_lo, c_hi) the wall-normal derivative of u_d at the wall is
+    (c_lo u_lo + c_hi u_hi) / A, the rate the wall drag imposes (u_d / delta on each open
+    d-face, by the faces' shares), and du_d/dx_e there is that times n_e
+    (``numerics.kinematics.embedded_wall_gradient``). A wall on a grid line has
+    centre_dist = h / 2, the half cell of a domain wall (``Model.basal``)."""
+    from ..numerics.plic import plane_alpha
+
+    cut = (geom.wall_area > 0.0) & (geom.open_frac > 0.0)
+    inv_area = np.where(cut, 1.0 / np.where(cut, geom.wall_area, 1.0), 0.0)
+    n = np.stack([np.asarray(x, dtype=float) for x in geom.wall_normal])
+    h = np.asarray(grid.dx, dtype=float)
+    # the fluid is m . x <= alpha in cell coordinates (plic convention, m = -n, |m| = 1)
+    alpha = np.asarray(plane_alpha(-n, np.clip(geom.open_frac, 0.0, 1.0), tuple(h)))
+    centre = alpha + sum(n[a] * 0.5 * h[a] for a in range(grid.ndim))
+    nd = grid.ndim
+    skew = []
+    for d in range(nd):
+        row = []
+        for e in range(nd):
+            if e == d:
+                row.append(np.zeros(grid.shape))
+                continue
+            off = _face_centroid_offset(grid, geom, d, e)
+            k = grid.shape[d]
+            diff = (off[_sl(nd, d, slice(1, k + 1))] - off[_sl(nd, d, slice(0, k))]) / h[d]
+            row.append(np.where(cut, diff, 0.0))
+        skew.append(tuple(row))
+    return (tuple(np.where(cut, x, 0.0) for x in n), inv_area, np.where(cut, centre, 0.0), tuple(skew))
+
+
+def _sl(nd: int, axis: int, s) -> tuple:
+    idx = [slice(None)] * nd
+    idx[axis] = s
+    return tuple(idx)
+
+
 def _face_centroid_offset(grid: Grid, geom: EmbeddedGeometry, d: int, e: int) -> np.ndarray:
     """Offset along axis e (m) of the centroid of each d-face's open part from the face centre.
 
@@ -501,7 +550,8 @@ def _face_centroid_offset(grid: Grid, geom: EmbeddedGeometry, d: int, e: int) ->
     return np.where(crossed, np.sign(nf[e]) * w * (1.0 - ff) * 0.5 * grid.dx[e], 0.0)
 
 
-def shear_inverse_lengths(grid: Grid, geom: EmbeddedGeometry, min_frac: float = 0.25) -> tuple:
+def shear_inverse_lengths(grid: Grid, geom: EmbeddedGeometry, min_frac: float = 0.25,
+                          periodic: tuple = ()) -> tuple:
     """Per edge pair (d, e), d < e: (1 / L for du_d/dx_e, 1 / L for du_e/dx_d) on the (d, e) edges (1/m).
 
     L is the distance along the derivative's axis between the centroids of the open parts of
@@ -509,7 +559,10 @@ def shear_inverse_lengths(grid: Grid, geom: EmbeddedGeometry, min_frac: float = 
     crosses a cell (at least ``min_frac`` h). With L = h there the shear between a cut face
     and its neighbour is first order; with the centroid distance (and the wall shear measured
     from the same centroid, ``wall_shear_cells``) the channel flow rate past a wall
-    inside a cell converges at second order. Edges on the domain sides keep 1/h."""
+    inside a cell converges at second order. Edges on the domain sides keep 1/h; on a
+    ``periodic`` axis (one flag per axis) the seam's edges span the last face and the first.
+    (Until 2026-12-22 they kept 1/h too: a cut cell at a seam saw another shear length than
+    its copies elsewhere.)"""
     nd = grid.ndim
     out = []
     for d in range(nd):
@@ -525,7 +578,16 @@ def shear_inverse_lengths(grid: Grid, geom: EmbeddedGeometry, min_frac: float = 
                 inv = 1.0 / np.maximum(L, min_frac * grid.dx[b])
                 pad = [(0, 0)] * nd
                 pad[b] = (1, 1)
-                pair.append(np.pad(inv, pad, constant_values=1.0 / grid.dx[b]))
+                inv = np.pad(inv, pad, constant_values=1.0 / grid.dx[b])
+                if periodic and periodic[b]:
+                    first, last = [slice(None)] * nd, [slice(None)] * nd
+                    first[b], last[b] = slice(0, 1), slice(n - 1, n)
+                    seam = 1.0 / np.maximum(grid.dx[b] + off[tuple(first)] - off[tuple(last)], min_frac * grid.dx[b])
+                    ends = [slice(None)] * nd
+                    for k in (0, n):
+                        ends[b] = slice(k, k + 1)
+                        inv[tuple(ends)] = seam
+                pair.append(inv)
             out.append(tuple(pair))
     return tuple(out)
 

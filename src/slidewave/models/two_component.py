@@ -22,7 +22,7 @@ import numpy as np
 from ..grid.mac import Grid
 from ..numerics import stencil as st
 from ..numerics.boundary import Sides, periodic_axes, pressure_dirichlet
-from ..numerics.kinematics import filtered_121, velocity_gradient
+from ..numerics.kinematics import embedded_wall_gradient, filtered_121, velocity_gradient
 from ..numerics.momentum import advect_momentum, face_density
 from ..numerics.pressure import (PressureSolver, divergence, face_conductance, face_gradient, flux_scale,
                                  gradient_update)
@@ -49,11 +49,14 @@ class Geometry(NamedTuple):
     the no-slip shear of its embedded wall, (c_lo, c_hi, keep) per axis (see
     ``grid.embedded.wall_shear_cells``); empty without solids. ``shear_inv``: per edge
     pair the inverse centroid distances of the shear strains next to cut cells (1/m, see
-    ``grid.embedded.shear_inverse_lengths``); empty: 1/h."""
+    ``grid.embedded.shear_inverse_lengths``); empty: 1/h. ``wall_cells``: per cut cell its
+    wall normal, 1 / wall area, centre distance from the wall and face skews, for its strain
+    rate and wall pressure (``grid.embedded.wall_strain_cells``)."""
     open_frac: jnp.ndarray
     face_frac: tuple
     wall: tuple = ()
     shear_inv: tuple = ()
+    wall_cells: tuple = ()
 
     @property
     def has_solids(self) -> bool:
@@ -241,7 +244,16 @@ class Model:
         rho = jnp.asarray(self.phys.rho)
         return rho[0] + jnp.tensordot(rho[1:] - rho[0], alpha, axes=1)
 
-    def viscosity(self, alpha, u=None, p=None, D=None, wall=None):
+    def velocity_gradient(self, u, geom: Geometry | None = None, wall=None):
+        """(*shape, 3, 3) velocity gradient at cells (1/s, ``numerics.kinematics``): with
+        embedded solids in ``geom``, cut cells see their walls (``embedded_wall_gradient``)."""
+        L = velocity_gradient(self.grid, self.sides, u, wall)
+        if geom is not None and geom.has_solids and geom.wall_cells:
+            L = embedded_wall_gradient(self.grid, self.sides, u, L, geom.face_frac, geom.wall, geom.wall_cells,
+                                       geom.shear_inv, wall)
+        return L
+
+    def viscosity(self, alpha, u=None, p=None, D=None, wall=None, geom: Geometry | None = None):
         """Mixture dynamic viscosity eta = sum_i alpha_i eta_i (Pa s), I.37.
 
         Newtonian components contribute their constant mu; granular ones (``viscosity_models``)
@@ -250,18 +262,19 @@ class Model:
         The step evaluates it at a predictor step's end velocity and pressure
         (``viscosity_passes`` >= 1, the default) or at its start (0: lagged); the stress is implicit.
         ``D``: the strain rate of ``u`` at cells (..., 3, 3) if the caller has it already;
-        ``wall``: the sides' tangential velocities for it (``wall_velocity``).
+        ``wall``: the sides' tangential velocities for it (``wall_velocity``); ``geom``: the
+        embedded solids, whose walls the cut cells' strain rate sees (``velocity_gradient``).
         """
         a = jnp.clip(self.full_fractions(alpha), 0.0, 1.0)
         models = self.phys.viscosity_models or (None,) * self.ncomp
-        p_basal = None if p is None else self.basal(p, alpha)
+        p_basal = None if p is None else self.basal(p, alpha, geom)
         eta = 0.0
         for k, (mu_k, model) in enumerate(zip(self.phys.mu, models)):
             if model is None or u is None:
                 eta = eta + a[k] * mu_k
                 continue
             if D is None:
-                L = velocity_gradient(self.grid, self.sides, u, wall)
+                L = self.velocity_gradient(u, geom, wall)
                 D = 0.5 * (L + jnp.swapaxes(L, -1, -2))
             rho_k = self.phys.rho[k]
             # MC / MN take the Lode angle of the filtered strain rate (physics.lode_strain_rate)
@@ -284,14 +297,22 @@ class Model:
                     head[st.sl(g.ndim, d, idx)] += toward * 0.5 * g.dx[d]
         return jnp.asarray(head)
 
-    def basal(self, p, alpha):
+    def basal(self, p, alpha, geom: Geometry | None = None):
         """The pressure the rheology sees (Pa): p, or with ``basal_pressure = "wall"`` in
         wall-adjacent cells the pressure extrapolated over the half cell to the wall, where
         their wall shear acts. A layer one cell thick otherwise feels the pressure at its
-        mid-depth, half its basal pressure, and slides on half its friction."""
+        mid-depth, half its basal pressure, and slides on half its friction. With embedded
+        solids in ``geom`` the same in their cut cells: extrapolated from the cell centre to
+        the wall's plane along its normal n, by |g.n| times the centre's distance from it
+        (``grid.embedded.wall_strain_cells``), where gravity points at the wall."""
         if self._wall_head is None:
             return p
-        return p + self.density(alpha) * self._wall_head
+        head = self._wall_head
+        if geom is not None and geom.has_solids and geom.wall_cells:
+            normal, dist = geom.wall_cells[0], geom.wall_cells[2]
+            g_in = -sum(gd * nd for gd, nd in zip(self.phys.gravity, normal))  # g . (-n): toward the wall
+            head = head + jnp.maximum(g_in, 0.0) * dist
+        return p + self.density(alpha) * head
 
     def effective_pressure(self, p):
         """p_s (Pa): the total pressure (II.34), or minus the pore fluid's hydrostatic pressure
@@ -360,7 +381,7 @@ class Model:
         visc = jnp.max(nu) * sum(2.0 / h ** 2 for h in g.dx) * dt  # III.47 on a uniform grid
         return conv, visc
 
-    def choose_dt(self, s: State, t_stop):
+    def choose_dt(self, s: State, t_stop, geom: Geometry | None = None):
         """(dt, dt_target): dt_target from the CFL limits and growth, dt clipped to land on t_stop.
 
         The growth limit works from the previous *target*, so landing on an output time does
@@ -374,7 +395,7 @@ class Model:
         dt = jnp.where(s.step == 0, jnp.minimum(dt, num.dt_init), jnp.minimum(dt, num.dt_growth * s.dt))
         if num.viscous_cfl is not None:
             rho = self.density(s.alpha)
-            nu = self.viscosity(s.alpha, s.u, s.p) / rho
+            nu = self.viscosity(s.alpha, s.u, s.p, geom=geom) / rho
             dt_v = num.viscous_cfl / (jnp.max(nu) * sum(2.0 / h ** 2 for h in g.dx))
             dt = jnp.minimum(dt, dt_v)
         remaining = t_stop - s.t
@@ -385,7 +406,7 @@ class Model:
     # --- the time step ---------------------------------------------------------------
     def step(self, s: State, geom: Geometry, t_stop):
         """Advance one step, landing on ``t_stop`` (next output or end time) if it is near."""
-        dt, dt_target = self.choose_dt(s, t_stop)
+        dt, dt_target = self.choose_dt(s, t_stop, geom)
         t_new = jnp.where(jnp.abs(s.t + dt - t_stop) <= 1e-12 * jnp.maximum(1.0, t_stop), t_stop, s.t + dt)
         # s.u is divergence-free with the inlets as they are at s.t (set by the last projection),
         # which the VOF step needs: its volume compensation assumes div u = 0
@@ -485,7 +506,7 @@ class Model:
         g, phys = self.grid, self.phys
         u_rheo = u if u_rheo is None else u_rheo
         p_rheo = s.p if p_rheo is None else p_rheo
-        eta = self.viscosity(alpha, u_rheo, p_rheo, wall=wall)
+        eta = self.viscosity(alpha, u_rheo, p_rheo, wall=wall, geom=geom)
         gradp = self.pressure_gradient(s.p, s.u)
         vol, vol_frac = self.face_vol, None
         if geom.has_solids:  # cut cells: the momentum of a face lives in its open volume

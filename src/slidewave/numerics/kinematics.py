@@ -36,6 +36,76 @@ def velocity_gradient(grid: Grid, sides: Sides, u: tuple, wall=None):
     return jnp.stack([jnp.stack(row, axis=-1) for row in L], axis=-2)
 
 
+def embedded_wall_gradient(grid: Grid, sides: Sides, u: tuple, L, face_frac: tuple, wall: tuple, wall_cells: tuple,
+                           shear_inv: tuple = (), side_wall=None):
+    """L (*shape, 3, 3) of ``velocity_gradient`` with the cut cells' embedded no-slip walls in it (1/s).
+
+    A cell next to a domain wall averages the edge gradient at the wall, from the no-slip
+    ghost (2 u / h), with the one inside. In a cut cell the wall's shear is the implicit wall
+    drag (``grid.embedded.wall_shear_cells``); the plain differences see u = 0 on the closed
+    faces in the solid, at the grid spacing and not at the wall's distance, and take the
+    differences of open faces as if their velocities sat at the faces' centres. A granular
+    viscosity eta = mu p / (2 ||D||) taken from them is too stiff at the wall: a mu(I) layer
+    on an embedded floor ran 8 % (a floor on a grid line) and 14 % (0.37 h above one) slower
+    than on a domain wall.
+
+    Here, in each cut cell (``wall_cells`` of ``grid.embedded.wall_strain_cells``: normal n
+    into the fluid, 1 / wall area A, ...):
+    - du_d/dx_e (d != e) averages the cell's edges between two open u_d faces, their
+      differences over the open faces' centroid distances (``shear_inv``, as the viscous
+      operator has them), and takes for each of the other edges the wall's G_d n_e, with
+      G_d = (c_lo u_lo + c_hi u_hi) / A the wall-normal derivative of u_d that the wall drag
+      imposes (c from ``wall``);
+    - du_d/dx_d across a closed face (``keep`` = 0, a face in the solid) is G_d n_d; between
+      two open faces whose open parts' centroids lie apart along e, the difference less
+      du_d/dx_e times that offset over h_d (``skew``): the faces' velocities are those of
+      their open parts.
+    Every other cell takes its cross derivatives over the same centroid distances (1/h away
+    from cut cells); its normal rates and the hoop rate are unchanged. For a wall on a grid
+    line this is the domain wall's ghost-cell gradient exactly. ``side_wall``: as ``wall`` of
+    ``velocity_gradient`` (the domain sides' tangential velocities)."""
+    nd = grid.ndim
+    c_lo, c_hi, keep = wall
+    normal, inv_area = wall_cells[0], wall_cells[1]
+    cut = inv_area > 0.0
+    G = []
+    for d in range(nd):
+        n = grid.shape[d]
+        lo = u[d][st.sl(nd, d, slice(0, n))]
+        hi = u[d][st.sl(nd, d, slice(1, n + 1))]
+        G.append((c_lo[d] * lo + c_hi[d] * hi) * inv_area)
+    pairs = [(d, e) for d in range(nd) for e in range(d + 1, nd)]
+    for d in range(nd):
+        for e in range(nd):
+            if e == d:
+                continue
+            s = (tangential_sign(sides[e][0]), tangential_sign(sides[e][1]))
+            diff = st.diff(st.ghost_pad(u[d], e, *s, wall_pair(side_wall, d, e)), e)  # on (d, e) edges
+            if shear_inv:
+                k = pairs.index((min(d, e), max(d, e)))
+                g = diff * shear_inv[k][0 if d < e else 1]
+            else:
+                g = diff / grid.dx[e]
+            # 1 where both u_d faces the edge's difference spans are open (a face with a solid
+            # cell beside it is closed); the domain sides' ghosts count as open
+            o = _pair_min(_pad_cells((face_frac[d] > 0.0).astype(L.dtype), e, sides), e)
+            num = st.avg(st.avg(o * g, d), e)
+            solid = 1.0 - st.avg(st.avg(o, d), e)  # the cell's share of edges in the solid
+            plain = st.avg(st.avg(g, d), e)
+            L = L.at[..., d, e].set(jnp.where(cut, num + solid * G[d] * normal[e], plain))
+    skew = wall_cells[3]
+    for d in range(nd):
+        # the two d-faces' open parts lie at different heights along e: take that out
+        skewed = L[..., d, d] - sum(L[..., d, e] * skew[d][e] for e in range(nd) if e != d)
+        L = L.at[..., d, d].set(jnp.where(cut, jnp.where(keep[d] == 0.0, G[d] * normal[d], skewed), L[..., d, d]))
+    return L
+
+
+def _pair_min(x, axis: int):
+    n = x.shape[axis]
+    return jnp.minimum(x[st.sl(x.ndim, axis, slice(0, n - 1))], x[st.sl(x.ndim, axis, slice(1, n))])
+
+
 def slide_velocity_gradient(grid: Grid, sides: Sides, u: tuple, alpha, threshold: float = 0.5, wall=None):
     """(*shape, 3, 3) velocity gradient of one component (the slide) at cell centres (1/s).
 
