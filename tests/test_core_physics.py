@@ -277,14 +277,14 @@ def test_slide_into_water_over_cut_cells_stays_bounded_and_leaves_no_air():
     round-off, and the cut cells under the slide hold no air. Before the cut-cell
     corrections of ``numerics.vof``, the fractions reached -0.0015 and 1.097 and 7 cut cells kept
     1.1e-5 m^2 of air (0.22 % of the slide) at 0.6 s. The block starts 0.1 m further down the
-    ramp than in the case file: with the full no-slip shear of the ramp (2026-12-22,
-    ``grid.embedded.wall_shear_cells``) the case's block (mu(I), mu2 = tan 35 deg)
-    slides slower and its front reaches only x = 0.25 m by 0.6 s, short of the water line at
-    0.33 m (0.325 m before); from here it reaches 0.35 m. The slower flow along the ramp also
-    fills the toe's cut cell (open 0.26, where the slide meets the water line: sand, water and
-    the air that was there) more slowly, at the speed of the flow through it (0.018 m/s): 0.087
-    of it is still air at 0.6 s, 0.021 at 0.9 s (before: flushed by 0.6 s). The check of air
-    trapped under the slide therefore leaves out the two cells behind its front."""
+    ramp than in the case file, so that its front is well into the water by 0.6 s (0.3875 m;
+    the water line is at 0.33 m). History of the front at 0.6 s, the case file's block / this
+    one: 0.325 m / - until the ramp took the no-slip of every velocity component
+    (2026-12-22, ``grid.embedded.wall_shear_cells``), then 0.25 / 0.35 m, with the toe's cut
+    cell (open 0.26) still 0.086 air at 0.6 s, so that this check left out the two cells behind
+    the front for a day; since the cut cells' granular strain rate sees the ramp
+    (``kinematics.embedded_wall_gradient``, the same day) 0.3375 / 0.3875 m and no cut cell
+    holds trapped air, so the check is whole again."""
     from slidewave.io.case import load_case
     from pathlib import Path
     case = load_case(Path(__file__).parent / "cases" / "slide_into_water.toml",
@@ -310,8 +310,7 @@ def test_slide_into_water_over_cut_cells_stays_bounded_and_leaves_no_air():
     air = np.clip(1 - a.sum(0), 0, None)
     above = np.ones_like(air)
     above[:, :-1] = air[:, 1:]
-    behind = (np.arange(a.shape[1]) < front - 2)[:, None]
-    trapped = (o > 0) & (o < 1) & (air > 1e-6) & (above < 1e-3) & behind
+    trapped = (o > 0) & (o < 1) & (air > 1e-6) & (above < 1e-3)
     assert (air * V)[trapped].sum() < 2e-4 * v0[1], ((air * V)[trapped].sum(), int(trapped.sum()))
 
 

@@ -467,7 +467,8 @@ def test_slope_below_the_friction_angle_creeps_at_nu_max(tmp_path, edge):
     filled surface cells, whose centres see almost no pressure, switch off their neighbours'
     shear and the surface slides off: the check that this test can tell them apart. The whole
     layer's kinetic energy is printed against the endless film's: the end walls hold the ends
-    (0.738; 0.716 at 128x64)."""
+    (0.703 on 2026-12-22, before and after the cut cells' strain rate saw the ramp; 0.738 and
+    0.716 at 128x64 in an earlier version)."""
     case = load_case(Path(__file__).parent / "cases" / "creep_ramp.toml", [f'physics.edge_viscosity="{edge}"'])
     s = run_case(case, tmp_path, progress=False)
     h, theta = 0.04, np.radians(20.0)
