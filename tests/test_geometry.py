@@ -300,6 +300,7 @@ def test_cut_cell_strain_rate_of_a_shear_flow_along_an_oblique_wall():
     wall distance is floored at 0.1 h, as in the wall drag they balance. Until the shear
     lengths wrapped at periodic seams (2026-12-22) the cut cells at the seam gave 0.96 where
     their copies gave 1.000."""
+    import jax.numpy as jnp
     from helpers import make_case
 
     from slidewave.grid.embedded import _face_centroid_offset, embed
@@ -330,7 +331,7 @@ def test_cut_cell_strain_rate_of_a_shear_flow_along_an_oblique_wall():
         shift = _face_centroid_offset(g, eg, d, 1 - d)
         X, Y = (X + shift, Y) if d == 1 else (X, Y + shift)
         z = ((Y - slope * X - off - band) % Ly) * np.cos(th)  # 0 ... Ly cos: the open gap above the band
-        u.append(jnp_array(S * z * t[d] * (np.asarray(geom.face_frac[d]) > 0)))
+        u.append(jnp.asarray(S * z * t[d] * (np.asarray(geom.face_frac[d]) > 0)))
     # cut cells on the band's top (wall normal up): the shear's wall. On its underside the flow
     # is not at rest (u = S z reaches the next band), so those cells are not counted
     bottom = (np.asarray(geom.wall_cells[1]) > 0) & (np.asarray(geom.wall_cells[0][1]) > 0)
@@ -346,12 +347,6 @@ def test_cut_cell_strain_rate_of_a_shear_flow_along_an_oblique_wall():
     assert big.sum() > 40 and np.abs(ratio[big] - 1.0).max() < 0.015
     assert np.abs(ratio[inner] - 1.0).max() < 1e-12
     assert plain[big].min() < 0.5
-
-
-def jnp_array(x):
-    import jax.numpy as jnp
-
-    return jnp.asarray(x)
 
 
 def test_ramp_apertures_are_smooth():
