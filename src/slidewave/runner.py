@@ -141,11 +141,7 @@ def build_geometry(case, grid: Grid) -> Geometry:
                     tuple(tuple(jnp.asarray(x) for x in part) for part in wall_shear_cells(grid, eg)),
                     tuple(tuple(jnp.asarray(x) for x in pair)
                           for pair in shear_inverse_lengths(grid, eg, periodic=periodic_axes(_sides(case)))),
-                    _as_jax(wall_strain_cells(grid, eg)))
-
-
-def _as_jax(tree):
-    return tuple(_as_jax(x) if isinstance(x, tuple) else jnp.asarray(x) for x in tree)
+                    jax.tree_util.tree_map(jnp.asarray, wall_strain_cells(grid, eg)))
 
 
 def region_fills(case, grid: Grid) -> list[np.ndarray]:

@@ -493,6 +493,7 @@ def wall_strain_cells(grid: Grid, geom: EmbeddedGeometry) -> tuple:
     (``numerics.kinematics.embedded_wall_gradient``). A wall on a grid line has
     centre_dist = h / 2, the half cell of a domain wall (``Model.basal``)."""
     from ..numerics.plic import plane_alpha
+    from ..numerics.stencil import sl
 
     cut = (geom.wall_area > 0.0) & (geom.open_frac > 0.0)
     inv_area = np.where(cut, 1.0 / np.where(cut, geom.wall_area, 1.0), 0.0)
@@ -511,16 +512,10 @@ def wall_strain_cells(grid: Grid, geom: EmbeddedGeometry) -> tuple:
                 continue
             off = _face_centroid_offset(grid, geom, d, e)
             k = grid.shape[d]
-            diff = (off[_sl(nd, d, slice(1, k + 1))] - off[_sl(nd, d, slice(0, k))]) / h[d]
+            diff = (off[sl(nd, d, slice(1, k + 1))] - off[sl(nd, d, slice(0, k))]) / h[d]
             row.append(np.where(cut, diff, 0.0))
         skew.append(tuple(row))
     return (tuple(np.where(cut, x, 0.0) for x in n), inv_area, np.where(cut, centre, 0.0), tuple(skew))
-
-
-def _sl(nd: int, axis: int, s) -> tuple:
-    idx = [slice(None)] * nd
-    idx[axis] = s
-    return tuple(idx)
 
 
 def _face_centroid_offset(grid: Grid, geom: EmbeddedGeometry, d: int, e: int) -> np.ndarray:

@@ -247,11 +247,11 @@ class Model:
     def velocity_gradient(self, u, geom: Geometry | None = None, wall=None):
         """(*shape, 3, 3) velocity gradient at cells (1/s, ``numerics.kinematics``): with
         embedded solids in ``geom``, cut cells see their walls (``embedded_wall_gradient``)."""
-        L = velocity_gradient(self.grid, self.sides, u, wall)
-        if geom is not None and geom.has_solids and geom.wall_cells:
-            L = embedded_wall_gradient(self.grid, self.sides, u, L, geom.face_frac, geom.wall, geom.wall_cells,
-                                       geom.shear_inv, wall)
-        return L
+        if geom is None or not (geom.has_solids and geom.wall_cells):
+            return velocity_gradient(self.grid, self.sides, u, wall)
+        L = velocity_gradient(self.grid, self.sides, u, wall, geom.shear_inv)
+        return embedded_wall_gradient(self.grid, self.sides, u, L, geom.face_frac, geom.wall, geom.wall_cells,
+                                      geom.shear_inv, wall)
 
     def viscosity(self, alpha, u=None, p=None, D=None, wall=None, geom: Geometry | None = None):
         """Mixture dynamic viscosity eta = sum_i alpha_i eta_i (Pa s), I.37.

@@ -17,9 +17,22 @@ def cell_velocity(grid: Grid, u: tuple):
     return jnp.stack([st.avg(u[d], d) for d in range(grid.ndim)])
 
 
-def velocity_gradient(grid: Grid, sides: Sides, u: tuple, wall=None):
+def edge_gradient(grid: Grid, sides: Sides, u: tuple, d: int, e: int, wall=None, shear_inv: tuple = ()):
+    """du_d/dx_e (d != e) on the (d, e) edges (1/s), ghost faces on the domain sides.
+    ``shear_inv``: per edge pair the inverse centroid distances of cut cells
+    (``grid.embedded.shear_inverse_lengths``); empty: 1/h."""
+    s = (tangential_sign(sides[e][0]), tangential_sign(sides[e][1]))
+    diff = st.diff(st.ghost_pad(u[d], e, *s, wall_pair(wall, d, e)), e)
+    if not shear_inv:
+        return diff / grid.dx[e]
+    pairs = [(a, b) for a in range(grid.ndim) for b in range(a + 1, grid.ndim)]
+    return diff * shear_inv[pairs.index((min(d, e), max(d, e)))][0 if d < e else 1]
+
+
+def velocity_gradient(grid: Grid, sides: Sides, u: tuple, wall=None, shear_inv: tuple = ()):
     """(*shape, 3, 3) velocity gradient at cell centres (1/s); ``wall``: the tangential
-    velocities of moving walls and oblique inlets (``boundary.wall_pair``; None: at rest)."""
+    velocities of moving walls and oblique inlets (``boundary.wall_pair``; None: at rest);
+    ``shear_inv``: the cross differences' centroid distances next to cut cells (``edge_gradient``)."""
     nd = grid.ndim
     L = [[jnp.zeros(grid.shape) for _ in range(3)] for _ in range(3)]
     for d in range(nd):
@@ -27,9 +40,7 @@ def velocity_gradient(grid: Grid, sides: Sides, u: tuple, wall=None):
         for e in range(nd):
             if e == d:
                 continue
-            s = (tangential_sign(sides[e][0]), tangential_sign(sides[e][1]))
-            g = st.diff(st.ghost_pad(u[d], e, *s, wall_pair(wall, d, e)), e) / grid.dx[e]  # on (d, e) edges
-            L[d][e] = st.avg(st.avg(g, d), e)
+            L[d][e] = st.avg(st.avg(edge_gradient(grid, sides, u, d, e, wall, shear_inv), d), e)
     if grid.axisymmetric:
         r = jnp.asarray(grid.centers(0)).reshape(-1, 1)
         L[2][2] = st.avg(u[0], 0) / r
@@ -38,7 +49,8 @@ def velocity_gradient(grid: Grid, sides: Sides, u: tuple, wall=None):
 
 def embedded_wall_gradient(grid: Grid, sides: Sides, u: tuple, L, face_frac: tuple, wall: tuple, wall_cells: tuple,
                            shear_inv: tuple = (), side_wall=None):
-    """L (*shape, 3, 3) of ``velocity_gradient`` with the cut cells' embedded no-slip walls in it (1/s).
+    """L (*shape, 3, 3) of ``velocity_gradient`` (with ``shear_inv``) with the cut cells'
+    embedded no-slip walls in it (1/s).
 
     A cell next to a domain wall averages the edge gradient at the wall, from the no-slip
     ghost (2 u / h), with the one inside. In a cut cell the wall's shear is the implicit wall
@@ -60,8 +72,8 @@ def embedded_wall_gradient(grid: Grid, sides: Sides, u: tuple, L, face_frac: tup
       two open faces whose open parts' centroids lie apart along e, the difference less
       du_d/dx_e times that offset over h_d (``skew``): the faces' velocities are those of
       their open parts.
-    Every other cell takes its cross derivatives over the same centroid distances (1/h away
-    from cut cells); its normal rates and the hoop rate are unchanged. For a wall on a grid
+    Every other cell keeps ``L``: its cross derivatives over the same centroid distances (1/h
+    away from cut cells), its normal rates and the hoop rate. For a wall on a grid
     line this is the domain wall's ghost-cell gradient exactly. ``side_wall``: as ``wall`` of
     ``velocity_gradient`` (the domain sides' tangential velocities)."""
     nd = grid.ndim
@@ -74,25 +86,17 @@ def embedded_wall_gradient(grid: Grid, sides: Sides, u: tuple, L, face_frac: tup
         lo = u[d][st.sl(nd, d, slice(0, n))]
         hi = u[d][st.sl(nd, d, slice(1, n + 1))]
         G.append((c_lo[d] * lo + c_hi[d] * hi) * inv_area)
-    pairs = [(d, e) for d in range(nd) for e in range(d + 1, nd)]
     for d in range(nd):
         for e in range(nd):
             if e == d:
                 continue
-            s = (tangential_sign(sides[e][0]), tangential_sign(sides[e][1]))
-            diff = st.diff(st.ghost_pad(u[d], e, *s, wall_pair(side_wall, d, e)), e)  # on (d, e) edges
-            if shear_inv:
-                k = pairs.index((min(d, e), max(d, e)))
-                g = diff * shear_inv[k][0 if d < e else 1]
-            else:
-                g = diff / grid.dx[e]
+            g = edge_gradient(grid, sides, u, d, e, side_wall, shear_inv)
             # 1 where both u_d faces the edge's difference spans are open (a face with a solid
             # cell beside it is closed); the domain sides' ghosts count as open
             o = _pair_min(_pad_cells((face_frac[d] > 0.0).astype(L.dtype), e, sides), e)
             num = st.avg(st.avg(o * g, d), e)
             solid = 1.0 - st.avg(st.avg(o, d), e)  # the cell's share of edges in the solid
-            plain = st.avg(st.avg(g, d), e)
-            L = L.at[..., d, e].set(jnp.where(cut, num + solid * G[d] * normal[e], plain))
+            L = L.at[..., d, e].set(jnp.where(cut, num + solid * G[d] * normal[e], L[..., d, e]))
     skew = wall_cells[3]
     for d in range(nd):
         # the two d-faces' open parts lie at different heights along e: take that out
@@ -128,8 +132,7 @@ def slide_velocity_gradient(grid: Grid, sides: Sides, u: tuple, alpha, threshold
         for e in range(nd):
             if e == d:
                 continue
-            s = (tangential_sign(sides[e][0]), tangential_sign(sides[e][1]))
-            g = st.diff(st.ghost_pad(u[d], e, *s, wall_pair(wall, d, e)), e) / grid.dx[e]  # on (d, e) edges
+            g = edge_gradient(grid, sides, u, d, e, wall)
             a_edge = st.avg(st.avg(_pad_cells(_pad_cells(alpha, d, sides), e, sides), d), e)
             w = (a_edge > threshold).astype(g.dtype)
             num = st.avg(st.avg(w * g, d), e)
