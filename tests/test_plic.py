@@ -5,7 +5,7 @@ import numpy as np
 import jax
 import jax.numpy as jnp
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 import slidewave  # noqa: F401  (float64)
 from slidewave.numerics import plic
@@ -154,6 +154,7 @@ def test_strip_next_to_face():
 
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3), st.floats(0.0, 1.0))
+@example([0.0, 0.0, 2.2250738585072014e-308], 0.5)  # found by hypothesis: alpha underflowed to 0
 def test_roundtrip_property_3d(nv, c):
     nv = np.asarray(nv)
     if np.abs(nv).sum() == 0.0:

@@ -183,13 +183,18 @@ def _reflect(n, h):
     return M, shift
 
 
+TINY_NORMAL = 1e-150  #: max_i |n_i| h_i below this: no orientation, taken as e_0 (see _scaled)
+
+
 def _scaled(n, h):
     """Normal scaled so that max_i |n_i| h_i = 1 (no under/overflow in the cubic formulae),
-    and that scale. A zero normal (XLA:CPU flushes subnormals to zero) is taken as e_0."""
+    and that scale. A zero normal (XLA:CPU flushes subnormals to zero) is taken as e_0, and so
+    is one below ``TINY_NORMAL``: its plane offset alpha (of the order of that scale) would
+    underflow to 0 (hypothesis found n = (0, 0, 2.2e-308), c = 0.5 giving a volume of 0)."""
     s = jnp.abs(n[0]) * h[0]
     for i in range(1, len(n)):
         s = jnp.maximum(s, jnp.abs(n[i]) * h[i])
-    zero = s <= 0.0
+    zero = s <= TINY_NORMAL
     s = jnp.where(zero, 1.0, s)
     out = [n[i] / s for i in range(len(n))]
     out[0] = jnp.where(zero, 1.0, out[0])
@@ -246,7 +251,8 @@ def plane_volume(n, alpha, h=None):
 
     ``n``: (ndim, ...) any signs and scale; ``alpha``: (...); ``h``: per-axis side lengths
     (scalars or arrays broadcastable to ``alpha``). Returns an array of ``alpha``'s shape;
-    divide by ``prod(h)`` for the volume fraction. A zero normal is taken as (1, 0[, 0])."""
+    divide by ``prod(h)`` for the volume fraction. A zero (or below ``TINY_NORMAL``) normal is
+    taken as (1, 0[, 0])."""
     hs = _sides(len(n), h)
     n, scale = _scaled(_comps(n), hs)
     M, shift = _reflect(n, hs)
@@ -257,7 +263,7 @@ def plane_alpha(n, c, h=None):
     """The offset ``alpha`` of the plane with normal ``n`` that cuts volume fraction ``c`` off
     the box [0, h]: ``plane_volume(n, plane_alpha(n, c, h), h) == c * prod(h)``.
 
-    ``c`` is clipped to [0, 1]. A zero normal is taken as (1, 0[, 0])."""
+    ``c`` is clipped to [0, 1]. A zero (or below ``TINY_NORMAL``) normal is taken as (1, 0[, 0])."""
     hs = _sides(len(n), h)
     n, scale = _scaled(_comps(n), hs)
     M, shift = _reflect(n, hs)
