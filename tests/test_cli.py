@@ -119,6 +119,27 @@ def test_check_names_probes_that_sample_only_solid_cells():
     assert not any(f"{n} (" in line for n in ("front", "P1", "section"))
 
 
+def test_check_names_the_pressure_level_of_a_closed_granular_case():
+    """Without an open side the pressure's level is free, and a granular rheology reads it as
+    stress: `check` says so for a closed case with a granular material, names the reference
+    point when one is set, and says nothing for an open or a Newtonian case."""
+    sand = 'materials.sand={density=1500.0,viscosity={model="drucker_prager",phi=30.0,nu_min=1e-4,nu_max=1.0}}'
+    closed = "boundaries.y_hi={type='no_slip'}"
+    r = runner.invoke(app, ["check", str(CASES / "dam_break.toml"), "--set", sand], terminal_width=200)
+    assert r.exit_code == 0 and "pressure_level" not in r.stdout, r.stderr
+    r = runner.invoke(app, ["check", str(CASES / "dam_break.toml"), "--set", closed], terminal_width=200)
+    assert r.exit_code == 0 and "pressure_level" not in r.stdout, r.stderr
+    r = runner.invoke(app, ["check", str(CASES / "dam_break.toml"), "--set", sand, "--set", closed],
+                      terminal_width=200)
+    assert r.exit_code == 0, r.stderr
+    text = " ".join(r.stdout.replace("│", " ").split())  # the table may wrap the line
+    assert "pressure_level no open side: the pressure's level is the solver's zero mean" in text
+    r = runner.invoke(app, ["check", str(CASES / "dam_break.toml"), "--set", sand, "--set", closed, "--set",
+                            "physics.pressure_reference=[0.5,0.3]"], terminal_width=200)
+    text = " ".join(r.stdout.replace("│", " ").split())
+    assert r.exit_code == 0 and "pressure_level p = 0 at [0.5, 0.3] (physics.pressure_reference)" in text
+
+
 def test_check_says_how_much_of_an_inlet_the_solids_close():
     """An inlet delivers speed x its open window only: `check` names an inlet whose window a solid
     partly closes (here a box over the lower half of x_lo's 0 ... 0.1 m window)."""

@@ -17,7 +17,7 @@ import numpy as np
 from . import __version__
 from .grid.mac import Grid
 from .models.two_component import Geometry, Inlet, Model, Numerics, Physics, State, edge_mean
-from .numerics.boundary import periodic_axes
+from .numerics.boundary import all_neumann, periodic_axes
 from .numerics.kinematics import cell_velocity, strain_rate_norm
 
 
@@ -348,6 +348,12 @@ def describe_case(case) -> dict[str, Any]:
                                    f"{case.solver.predictor_tol:g})" if n else f"{n} (lagged granular viscosity)")
     else:
         out["viscosity_passes"] = f"{n} (no granular material: not used)" if n else "0"
+    if case.physics.pressure_reference is not None:
+        out["pressure_level"] = f"p = 0 at {list(case.physics.pressure_reference)} (physics.pressure_reference)"
+    elif granular and all_neumann(_sides(case)):
+        out["pressure_level"] = ("no open side: the pressure's level is the solver's zero mean over the cells, and "
+                                 "the granular rheology reads it as stress; set physics.pressure_reference to a "
+                                 "point in the open fluid (e.g. the air) where p = 0")
     if any(m is not None and m.surface != "DP" for m in models):
         out["lode_strain_rate"] = f"{case.physics.lode_strain_rate} (the Lode angle of the MC / MN yield factor)"
     walls = _friction_walls(case)
