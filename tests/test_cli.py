@@ -212,6 +212,34 @@ def test_run_passes_the_case_to_the_runner_and_maps_failures(monkeypatch, tmp_pa
     assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
 
 
+def test_run_warns_of_a_free_pressure_level(monkeypatch, tmp_path):
+    """`run` of a closed case with a granular material and no pressure_reference warns on stderr
+    (one line naming physics.pressure_reference) and runs all the same; open, Newtonian or
+    referenced cases get no warning."""
+    import sys
+
+    from slidewave import runner as real
+
+    class _Runner(_FakeRunner):
+        pressure_level_warning = staticmethod(real.pressure_level_warning)
+
+    ok = _Runner(fail=False)
+    monkeypatch.setitem(sys.modules, "slidewave.runner", ok)
+    sand = 'materials.sand={density=1500.0,viscosity={model="drucker_prager",phi=30.0,nu_min=1e-4,nu_max=1.0}}'
+    closed = "boundaries.y_hi={type='no_slip'}"
+    base = ["run", str(CASES / "dam_break.toml"), "--out", str(tmp_path / "o"), "-q"]
+    for extra, warned in (([sand], False), ([closed], False), ([sand, closed], True),
+                          ([sand, closed, "physics.pressure_reference=[0.5,0.3]"], False)):
+        r = runner.invoke(app, base + [x for e in extra for x in ("--set", e)])
+        assert r.exit_code == 0, r.stderr
+        if warned:
+            assert r.stderr.startswith("warning: physics.pressure_reference: no open side:")
+            assert r.stderr.count("\n") == 1
+        else:
+            assert "warning" not in r.stderr
+    assert len(ok.calls) == 4  # every case ran
+
+
 def test_run_output_folder_problems_give_one_line(monkeypatch, tmp_path):
     """--out naming an existing file exits 2 before any work; a write failing during the run
     (here: a full disk) exits 1; both with one line and no traceback."""

@@ -174,6 +174,10 @@ def run(
     except OSError as e:  # an existing file, no permission, a read-only disk: bad input, before any work
         raise _fail(f"--out: cannot use {str(out_dir)!r} as the output folder: {e.strerror or e} "
                     "(allowed: a folder that exists or can be created, writable)", 2) from None
+    warn = getattr(runner, "pressure_level_warning", None)
+    message = warn(c) if callable(warn) else None
+    if message:  # runs all the same: the level is the solver's zero mean, as before the option existed
+        typer.echo(f"warning: {message}", err=True)
     try:
         result = runner.run_case(c, out_dir=out_dir, restart=restart, progress=not quiet)
     except CaseError as e:

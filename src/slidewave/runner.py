@@ -316,6 +316,24 @@ def build(case):
     return model, geom, state, components
 
 
+FREE_PRESSURE_LEVEL = ("no open side: the pressure's level is the solver's zero mean over the cells, and the "
+                       "granular rheology reads it as stress; set physics.pressure_reference to a point in the "
+                       "open fluid (e.g. the air) where p = 0")
+
+
+def free_pressure_level(case) -> bool:
+    """A case whose granular rheology reads a pressure level nothing fixes: no open side (walls
+    and periodic sides only), a granular material and no ``physics.pressure_reference``."""
+    if case.physics.pressure_reference is not None or not all_neumann(_sides(case)):
+        return False
+    return any(m is not None for m in _materials(case, list(case.component_names))[2])
+
+
+def pressure_level_warning(case) -> str | None:
+    """The warning ``slidewave run`` prints for ``free_pressure_level`` cases (None otherwise)."""
+    return f"physics.pressure_reference: {FREE_PRESSURE_LEVEL}" if free_pressure_level(case) else None
+
+
 def describe_case(case) -> dict[str, Any]:
     grid = case.grid()
     ncomp = len(case.component_names)
@@ -350,10 +368,8 @@ def describe_case(case) -> dict[str, Any]:
         out["viscosity_passes"] = f"{n} (no granular material: not used)" if n else "0"
     if case.physics.pressure_reference is not None:
         out["pressure_level"] = f"p = 0 at {list(case.physics.pressure_reference)} (physics.pressure_reference)"
-    elif granular and all_neumann(_sides(case)):
-        out["pressure_level"] = ("no open side: the pressure's level is the solver's zero mean over the cells, and "
-                                 "the granular rheology reads it as stress; set physics.pressure_reference to a "
-                                 "point in the open fluid (e.g. the air) where p = 0")
+    elif free_pressure_level(case):
+        out["pressure_level"] = FREE_PRESSURE_LEVEL
     if any(m is not None and m.surface != "DP" for m in models):
         out["lode_strain_rate"] = f"{case.physics.lode_strain_rate} (the Lode angle of the MC / MN yield factor)"
     walls = _friction_walls(case)
