@@ -395,3 +395,49 @@ def test_impulse_parameters_and_crest_scaling_follow_the_thesis_definitions():
     assert two["A_M4"] == pytest.approx(0.89 * 2 ** 0.8 * 0.5 ** 0.57, rel=1e-14)
     with pytest.raises(ValueError, match="must be positive"):
         impulse_parameters(0.04, 2.0, 0.0, 0.3)
+
+
+# --- steady layers on an incline (analysis.incline) ----------------------------------------
+MU_I = dict(mu1=0.595, mu2=0.895, I0=0.25, d=1e-3, rho_s=1430.0, nu_min=1e-7, nu_max=1.0)
+
+
+def test_steady_inertial_number_inverts_mu_I_and_its_regularised_form():
+    """mu(I_theta) = tan(theta): for plain mu(I) the closed form I0 (t - mu1) / (mu2 - t) (II.30);
+    for Barker & Gray's regularised law (mu_inf 0.3) at tan(theta) = 0.7 on its low-I branch
+    (I_theta < I_1^N), where the plain curve's value would be wrong; outside mu1 ... mu2 refused."""
+    from slidewave.analysis.incline import steady_inertial_number
+    from slidewave.rheology.registry import make_viscosity
+
+    fr = make_viscosity({"model": "mu_I", **MU_I}).friction
+    for t in (0.6, 0.7, 0.85):
+        exact = MU_I["I0"] * (t - MU_I["mu1"]) / (MU_I["mu2"] - t)
+        assert steady_inertial_number(fr, t) == pytest.approx(exact, rel=1e-10)
+    with pytest.raises(ValueError, match="no steady uniform layer"):
+        steady_inertial_number(fr, 0.5)  # below mu1: the layer stops
+    with pytest.raises(ValueError, match="no steady uniform layer"):
+        steady_inertial_number(fr, 0.9)  # above mu2: it accelerates
+    reg = make_viscosity({"model": "mu_I_regularised", "mu_inf": 0.3, **MU_I}).friction
+    I = steady_inertial_number(reg, 0.7)
+    S = I / (2 * reg.d * math.sqrt(reg.rho_s))  # I = 2 d ||S|| sqrt(rho_s / p) at p = 1 Pa
+    assert float(reg(S, 1.0)) == pytest.approx(0.7, abs=1e-12)
+    assert I < reg.I1N
+    assert I == pytest.approx(0.11561, rel=1e-4)  # plain mu(I) with mu_inf 0.3 would give 0.1145
+
+
+def test_bagnold_flux_is_the_integral_of_the_profile_and_wall_distance_is_normal():
+    from slidewave.analysis.incline import bagnold_flux, bagnold_velocity, wall_distance
+
+    h, I, d, gn = 0.02, 0.25 * 0.105 / 0.195, 1e-3, 8.036665
+    z = np.linspace(0.0, h, 20001)
+    u = bagnold_velocity(z, h, I, d, gn)
+    trap = np.sum(0.5 * (u[1:] + u[:-1]) * np.diff(z))
+    assert bagnold_flux(h, I, d, gn) == pytest.approx(trap, rel=1e-7)
+    assert u[0] == 0.0 and u[-1] == pytest.approx(0.71959, rel=1e-5)  # incline_bagnold.toml's 0.719 m/s
+    assert bagnold_velocity(2 * h, h, I, d, gn) == pytest.approx(u[-1])  # the surface speed above it
+    slope, b, period = 0.7, 0.0273, 0.07
+    n = np.array([-slope, 1.0]) / math.hypot(1.0, slope)
+    x0, y0 = 0.03, slope * 0.03 + b
+    for delta in (1e-6, 0.004, 0.031):  # (on the wall itself round-off may put it a period away)
+        x, y = np.array([x0, y0]) + delta * n
+        assert wall_distance(x, y, slope, b, period) == pytest.approx(delta, abs=1e-15)
+        assert wall_distance(x, y + period, slope, b, period) == pytest.approx(delta, abs=1e-14)
