@@ -28,6 +28,7 @@ validate: $(STAMP)
 	$(BIN)/pytest -q -m validation
 	$(BIN)/python validation/dam_break.py
 	$(BIN)/python validation/lid_cavity.py
+	$(BIN)/python validation/oblique_bagnold.py
 	$(BIN)/python validation/collapses.py
 
 bench: $(STAMP)

@@ -255,6 +255,35 @@ def test_bagnold_profile_over_an_embedded_floor_inside_a_cell_row():
     assert np.all(ux[~sel] == 0.0)
 
 
+def test_regularised_bagnold_layer_on_an_oblique_cut_cell_wall():
+    """examples/oblique_bagnold.toml (a 20 mm regularised mu(I) layer on an embedded wall at 35 deg
+    to the grid, doubly periodic, air above) at 80 x 56, 16 cells across the layer, from its
+    analytic profile for 1.5 s: the coarse version of validation/oblique_bagnold.py, which starts
+    the same way for 3 s (and from rest on 40 x 28 to the same numbers). The steady flow rate is
+    within 3 % of the analytic one (-2.58 % measured, 3 s), the speed in every full sand cell
+    within 3 % of the surface speed (2.59 %) and the mid-depth pressure within 1.5 % of the
+    lithostatic (1.02 %); the flow rate changes < 3e-4 over the last 0.3 s (it relaxes with a
+    time constant of about 0.25 s: 7.9e-4 at 1 s, 3.7e-7 over the last 0.5 s of 3 s). The error is a
+    speed deficit near the wall that falls at about first order (flow rate -4.67 / -2.58 / -1.62 %
+    on 40 x 28 / 80 x 56 / 160 x 112). Plain mu(I) with Table II.1's parameters, ill-posed, grows
+    its error with the grid on this wall instead (-2.65 / -8.06 / -19.2 %, its mid-depth pressure
+    off by up to 5.4 / 17 / 29 %)."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parents[1] / "validation"))
+    import oblique_bagnold
+
+    r = oblique_bagnold.run("mu_I_regularised", 80, "analytic", 1.5, save=False, late=0.3)
+    print(f"oblique Bagnold 80x56: flow rate {100 * r['flux_err']:+.2f} %, profile {100 * r['profile_err']:.2f} %, "
+          f"p mid-depth {100 * r['p_dev_max']:.2f} %, steady {r['steady']:.1e}, {r['steps']} steps")
+    assert r["failed"] is None and r["v_ok"] and r["p_ok"]
+    assert abs(r["flux_err"]) < 0.03
+    assert r["profile_err"] < 0.03
+    assert r["p_dev_max"] < 0.015
+    assert r["steady"] < 3e-4
+    assert -1e-12 < r["alpha_range"][0] and r["alpha_range"][1] < 1 + 1e-12
+
+
 def test_effective_pressure_total_minus_hydrostatic_is_buoyant_weight():
     """II.35-36: a sand layer under 0.25 m of water at rest. With p_s = p_tot - rho_w g (z0 - z)
     the effective pressure in the sand is its buoyant weight (rho_s - rho_w) g (z_top - z) plus

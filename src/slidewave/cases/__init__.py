@@ -73,6 +73,8 @@ CASES: dict[str, CaseInfo] = {c.id: c for c in (
     CaseInfo("viscous_slump", "nu = 1 m2/s block spreading in air (dynamic viscosity contrast ~1e8)", "", "viscous_slump"),
     CaseInfo("bagnold", "steady mu(I) flow down a periodic incline (Bagnold profile)", "",
              "incline_bagnold"),
+    CaseInfo("oblique_bagnold", "the Bagnold layer on a cut-cell wall at 35 deg to the grid (regularised mu(I))", "",
+             "oblique_bagnold"),
 )}
 
 
