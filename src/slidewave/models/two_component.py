@@ -63,6 +63,12 @@ class Geometry(NamedTuple):
         """Static (the pytree's structure): embedded solids give the wall coefficients."""
         return len(self.wall) > 0
 
+    @property
+    def has_wall_cells(self) -> bool:
+        """Static: embedded solids with the cut cells' wall data (``wall_cells``) for the
+        granular strain rate and wall pressure."""
+        return self.has_solids and len(self.wall_cells) > 0
+
 
 class StepInfo(NamedTuple):
     dt: jnp.ndarray
@@ -247,7 +253,7 @@ class Model:
     def velocity_gradient(self, u, geom: Geometry | None = None, wall=None):
         """(*shape, 3, 3) velocity gradient at cells (1/s, ``numerics.kinematics``): with
         embedded solids in ``geom``, cut cells see their walls (``embedded_wall_gradient``)."""
-        if geom is None or not (geom.has_solids and geom.wall_cells):
+        if geom is None or not geom.has_wall_cells:
             return velocity_gradient(self.grid, self.sides, u, wall)
         L = velocity_gradient(self.grid, self.sides, u, wall, geom.shear_inv)
         return embedded_wall_gradient(self.grid, self.sides, u, L, geom.face_frac, geom.wall, geom.wall_cells,
@@ -308,7 +314,7 @@ class Model:
         if self._wall_head is None:
             return p
         head = self._wall_head
-        if geom is not None and geom.has_solids and geom.wall_cells:
+        if geom is not None and geom.has_wall_cells:
             normal, dist = geom.wall_cells[0], geom.wall_cells[2]
             g_in = -sum(gd * nd for gd, nd in zip(self.phys.gravity, normal))  # g . (-n): toward the wall
             head = head + jnp.maximum(g_in, 0.0) * dist
