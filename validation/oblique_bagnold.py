@@ -228,7 +228,13 @@ def report(results: list[dict]):
               "this wall the discrete layer's pressure, which the viscosity is proportional to, departs from the",
               "lithostatic more the finer the grid, as a law without a well-posed range lets it. Barker & Gray's regularised law is",
               "well-posed (C < 0 on its low-I branch for alpha < 2 and on the extended curve above I_1^N), and on",
-              "the same wall and grids it converges."]
+              "the same wall and grids it converges.", "",
+              "Measured apart (`slidewave run examples/incline_bagnold.toml --set domain.cells=[40,40]`, the wall",
+              "along the grid with 40 cells along the slope too, d = 2.5 mm, 10 s): plain mu(I) 0.71 %, the regularised",
+              "law 0.54 % of the surface speed, both steady and uniform (|u_z| < 1e-9 m/s). On a grid-aligned wall the",
+              "discrete uniform layer is an exact equilibrium that nothing perturbs; on this wall the cut cells and the",
+              "staircase surface perturb it everywhere, and the ill-posed law's error grows with the grid. That",
+              "ill-posedness is what amplifies it is the reading all these runs agree with, not a proof."]
     atomic_write_text(HERE / "oblique_bagnold.md", "\n".join(lines) + "\n")
     _plot(results)
 
