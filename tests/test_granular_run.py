@@ -260,14 +260,16 @@ def test_regularised_bagnold_layer_on_an_oblique_cut_cell_wall():
     to the grid, doubly periodic, air above) at 80 x 56, 16 cells across the layer, from its
     analytic profile for 1.5 s: the coarse version of validation/oblique_bagnold.py, which starts
     the same way for 3 s (and from rest on 40 x 28 to the same numbers). The steady flow rate is
-    within 3 % of the analytic one (-2.58 % measured, 3 s), the speed in every full sand cell
-    within 3 % of the surface speed (2.59 %) and the mid-depth pressure within 1.5 % of the
-    lithostatic (1.02 %); the flow rate changes < 3e-4 over the last 0.3 s (it relaxes with a
-    time constant of about 0.25 s: 7.9e-4 at 1 s, 3.7e-7 over the last 0.5 s of 3 s). The error is a
-    speed deficit near the wall that falls at about first order (flow rate -4.67 / -2.58 / -1.62 %
-    on 40 x 28 / 80 x 56 / 160 x 112). Plain mu(I) with Table II.1's parameters, ill-posed, grows
-    its error with the grid on this wall instead (-2.65 / -8.06 / -19.2 %, its mid-depth pressure
-    off by up to 5.4 / 17 / 29 %)."""
+    within 2.5 % of the analytic one (-1.67 % measured, 3 s), the speed in every full sand cell
+    within 2.5 % of the surface speed (2.05 %) and the mid-depth pressure within 1.5 % of the
+    lithostatic (1.00 %); the flow rate changes < 3e-4 over the last 0.3 s (it relaxes with a
+    time constant of about 0.25 s: 1.7e-4 at 1.5 s, 1.6e-6 over the last 0.5 s of 3 s). The
+    profile error, a speed deficit at the wall's cut cells, falls at about first order (4.38 /
+    2.05 / 1.25 % on 40 x 28 / 80 x 56 / 160 x 112; 5.98 / 2.59 / 1.36 % while the cut cells'
+    bulk viscosity, not only their wall drag, took the pressure extrapolated to the wall).
+    Plain mu(I) with Table II.1's parameters, ill-posed, does not converge on this wall: its
+    mid-depth pressure is off by up to 5.8 / 16.9 % on 40 x 28 / 80 x 56 (see the validation
+    page for 160 x 112)."""
     import sys
 
     sys.path.insert(0, str(Path(__file__).parents[1] / "validation"))
@@ -277,8 +279,8 @@ def test_regularised_bagnold_layer_on_an_oblique_cut_cell_wall():
     print(f"oblique Bagnold 80x56: flow rate {100 * r['flux_err']:+.2f} %, profile {100 * r['profile_err']:.2f} %, "
           f"p mid-depth {100 * r['p_dev_max']:.2f} %, steady {r['steady']:.1e}, {r['steps']} steps")
     assert r["failed"] is None and r["v_ok"] and r["p_ok"]
-    assert abs(r["flux_err"]) < 0.03
-    assert r["profile_err"] < 0.03
+    assert abs(r["flux_err"]) < 0.025
+    assert r["profile_err"] < 0.025
     assert r["p_dev_max"] < 0.015
     assert r["steady"] < 3e-4
     assert -1e-12 < r["alpha_range"][0] and r["alpha_range"][1] < 1 + 1e-12

@@ -217,10 +217,12 @@ def report(results: list[dict]):
             lines.append(f"- {LABEL[rheo]}, {r['nx']}x{r['ny']}: " + " ".join(
                 f"{100 * e:+.2f}" for _, e in r["err_by_depth"]) + " %")
     lines += ["", "The regularised layer's error is a speed deficit that builds up over the lowest tenths of the",
-              "layer, at the wall's cut cells and their neighbours, and falls at about first order. Taking the cut",
-              "cells' rheology pressure at their centres (`basal_pressure = \"cell\"`) instead of extrapolating it to",
-              "the wall's plane (the default) lowers the profile error but not its order; its near-zero flow-rate",
-              "error on the coarsest grid is a deficit at the wall and an excess at the surface cancelling."]
+              "layer, at the wall's cut cells and their neighbours, and falls at about first order. By default the",
+              "cut cells' wall drag takes their rheology pressure extrapolated to the wall's plane and their bulk",
+              "viscosity their own (until late 2026-12-22 both took the extrapolated one: profile error 5.98 / 2.59 /",
+              "1.36 % on these grids). `basal_pressure = \"cell\"` (the cells' own pressure for the drag too) gives",
+              "about the same errors and the same order; its small flow-rate error on the coarsest grid is a deficit",
+              "at the wall and an excess at the surface cancelling."]
     lines += ["", "Why plain mu(I) is run at all: Table II.1's parameters (mu1 0.595, mu2 0.895, I0 0.25) leave mu(I)",
               "ill-posed at every inertial number (Barker et al. 2015: C > 0 everywhere; a well-posed range needs the",
               "high-I term mu_inf ≥ 0.2175, `rheology.friction.barker_gray_min_mu_inf`). Where the wall and the shear",

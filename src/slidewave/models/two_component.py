@@ -259,7 +259,8 @@ class Model:
         return embedded_wall_gradient(self.grid, self.sides, u, L, geom.face_frac, geom.wall, geom.wall_cells,
                                       geom.shear_inv, wall)
 
-    def viscosity(self, alpha, u=None, p=None, D=None, wall=None, geom: Geometry | None = None):
+    def viscosity(self, alpha, u=None, p=None, D=None, wall=None, geom: Geometry | None = None,
+                  cut_wall_pressure: bool = False):
         """Mixture dynamic viscosity eta = sum_i alpha_i eta_i (Pa s), I.37.
 
         Newtonian components contribute their constant mu; granular ones (``viscosity_models``)
@@ -269,11 +270,13 @@ class Model:
         (``viscosity_passes`` >= 1, the default) or at its start (0: lagged); the stress is implicit.
         ``D``: the strain rate of ``u`` at cells (..., 3, 3) if the caller has it already;
         ``wall``: the sides' tangential velocities for it (``wall_velocity``); ``geom``: the
-        embedded solids, whose walls the cut cells' strain rate sees (``velocity_gradient``).
+        embedded solids, whose walls the cut cells' strain rate sees (``velocity_gradient``);
+        ``cut_wall_pressure``: the cut cells' rheology pressure extrapolated to their walls
+        (``basal``), the viscosity of their wall drag; else their own (the bulk viscosity).
         """
         a = jnp.clip(self.full_fractions(alpha), 0.0, 1.0)
         models = self.phys.viscosity_models or (None,) * self.ncomp
-        p_basal = None if p is None else self.basal(p, alpha, geom)
+        p_basal = None if p is None else self.basal(p, alpha, geom if cut_wall_pressure else None)
         eta = 0.0
         for k, (mu_k, model) in enumerate(zip(self.phys.mu, models)):
             if model is None or u is None:
@@ -310,7 +313,12 @@ class Model:
         mid-depth, half its basal pressure, and slides on half its friction. With embedded
         solids in ``geom`` the same in their cut cells: extrapolated from the cell centre to
         the wall's plane along its normal n, by |g.n| times the centre's distance from it
-        (``grid.embedded.wall_strain_cells``), where gravity points at the wall."""
+        (``grid.embedded.wall_strain_cells``), where gravity points at the wall. That one is
+        for the cut cells' wall drag only (``viscous``): their bulk stress acts at the cell,
+        and with the wall's pressure there too a layer on an oblique cut-cell wall ran stiff
+        at the wall (the regularised Bagnold layer of ``oblique_bagnold.toml``, 8 / 16 / 32
+        cells across: profile error 5.98 / 2.59 / 1.36 % with it, 4.38 / 2.05 / 1.25 % with the
+        wall pressure in the drag alone; embedded-floor Bagnold test 0.55 -> 0.49 %)."""
         if self._wall_head is None:
             return p
         head = self._wall_head
@@ -534,7 +542,9 @@ class Model:
             # shear coupling into solid cells (zero there: the harmonic edge means across the
             # wall vanish); open volumes: eta x open fraction scales the cell and edge dissipation volumes
             eta_solve = jnp.where(geom.open_frac > 0, eta, 0.0)
-            embedded, keep = self.embedded_wall_drag(eta, geom), geom.wall[2]
+            eta_wall = (self.viscosity(alpha, u_rheo, p_rheo, wall=wall, geom=geom, cut_wall_pressure=True)
+                        if geom.has_wall_cells and self._wall_head is not None else eta)
+            embedded, keep = self.embedded_wall_drag(eta_wall, geom), geom.wall[2]
         drag = self.wall_drag(u_rheo, p_rheo, alpha, eta) if self.frictions else None
         drag = _add_drag(drag, embedded)
         # without predictor steps, friction walls get a Picard pass below with the friction of the
