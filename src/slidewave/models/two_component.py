@@ -520,7 +520,14 @@ class Model:
         g, phys = self.grid, self.phys
         u_rheo = u if u_rheo is None else u_rheo
         p_rheo = s.p if p_rheo is None else p_rheo
-        eta = self.viscosity(alpha, u_rheo, p_rheo, wall=wall, geom=geom)
+        # cut cells under a granular wall head: their wall drag takes another viscosity (below)
+        # on the same strain rate, computed once
+        cut_head = geom.has_wall_cells and self._wall_head is not None
+        D = None
+        if cut_head:
+            L = self.velocity_gradient(u_rheo, geom, wall)
+            D = 0.5 * (L + jnp.swapaxes(L, -1, -2))
+        eta = self.viscosity(alpha, u_rheo, p_rheo, D=D, wall=wall, geom=geom)
         gradp = self.pressure_gradient(s.p, s.u)
         vol, vol_frac = self.face_vol, None
         if geom.has_solids:  # cut cells: the momentum of a face lives in its open volume
@@ -542,8 +549,8 @@ class Model:
             # shear coupling into solid cells (zero there: the harmonic edge means across the
             # wall vanish); open volumes: eta x open fraction scales the cell and edge dissipation volumes
             eta_solve = jnp.where(geom.open_frac > 0, eta, 0.0)
-            eta_wall = (self.viscosity(alpha, u_rheo, p_rheo, wall=wall, geom=geom, cut_wall_pressure=True)
-                        if geom.has_wall_cells and self._wall_head is not None else eta)
+            eta_wall = (self.viscosity(alpha, u_rheo, p_rheo, D=D, wall=wall, geom=geom, cut_wall_pressure=True)
+                        if cut_head else eta)
             embedded, keep = self.embedded_wall_drag(eta_wall, geom), geom.wall[2]
         drag = self.wall_drag(u_rheo, p_rheo, alpha, eta) if self.frictions else None
         drag = _add_drag(drag, embedded)
