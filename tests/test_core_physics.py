@@ -48,6 +48,24 @@ def test_water_air_at_rest_stays_at_rest(level):
         assert np.abs(np.asarray(s.p) - exact[None, :]).max() / exact.max() < 1e-8
 
 
+def test_a_jitted_step_compiles_once():
+    """The initial state carries the types the step returns (t and dt were weakly typed Python
+    scalars): a jitted step compiled a second program after its first call, in every script and
+    test that loops over ``jax.jit(model.step)``."""
+    case = make_case(initial={"background": "air", "regions": [{"component": "water", "shape": "below", "level": 0.2}]},
+                     boundaries={"y_hi": {"type": "open"}})
+    model, geom, s0, _ = build(case)
+    step = jax.jit(model.step)
+    s1, _ = step(s0, geom, jnp.asarray(1.0))
+    s2, _ = step(s1, geom, jnp.asarray(1.0))
+
+    def types(s):
+        return [(x.shape, x.dtype, x.weak_type) for x in jax.tree_util.tree_leaves(s)]
+
+    assert types(s0) == types(s1) == types(s2)
+    assert step._cache_size() == 1
+
+
 def test_pressure_reference_sets_the_level_of_a_closed_box():
     """Water under air in a closed box (no open side): the pressure's level is free, the
     solver's own a zero mean over the cells. With ``physics.pressure_reference`` in the air,

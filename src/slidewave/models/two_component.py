@@ -719,7 +719,11 @@ class Model:
             u = tuple(jnp.zeros(g.face_shape(d)) for d in range(g.ndim))
         if p is None:
             p = jnp.zeros(g.shape)
-        return State(jnp.asarray(0.0), jnp.asarray(0), jnp.asarray(self.num.dt_init), tuple(u), p, jnp.asarray(alpha))
+        # t and dt typed as the step returns them (not weakly typed Python scalars): a jitted
+        # step would otherwise compile twice, for the first state and for every later one
+        f64 = jnp.float64
+        return State(jnp.asarray(0.0, dtype=f64), jnp.asarray(0), jnp.asarray(self.num.dt_init, dtype=f64),
+                     tuple(u), p, jnp.asarray(alpha))
 
     def initial_velocity(self, s: State, geom: Geometry):
         """The initial velocity with the inlets of t = 0 applied, made divergence-free."""
