@@ -441,3 +441,58 @@ def test_bagnold_flux_is_the_integral_of_the_profile_and_wall_distance_is_normal
         x, y = np.array([x0, y0]) + delta * n
         assert wall_distance(x, y, slope, b, period) == pytest.approx(delta, abs=1e-15)
         assert wall_distance(x, y + period, slope, b, period) == pytest.approx(delta, abs=1e-14)
+
+
+def test_whitham_froude_is_where_the_kinematic_wave_meets_the_dynamic_one():
+    """Threshold Froude numbers of the depth-averaged equations: the root of (1 + n) u =
+    beta u + sqrt(g h + beta (beta - 1) u^2), found here by bisection, and the literature values
+    2/3 (Bagnold, plug profile; Forterre & Pouliquen 2003) and 1/2 (laminar film, plug)."""
+    from scipy.optimize import brentq
+
+    from slidewave.analysis.incline import whitham_froude
+
+    assert whitham_froude(1.5) == pytest.approx(2.0 / 3.0, rel=1e-14)
+    assert whitham_froude(2.0) == pytest.approx(0.5, rel=1e-14)
+    for n, beta in ((1.5, 1.25), (2.0, 1.2), (0.5, 1.0), (1.5, 1.1)):
+        root = brentq(lambda F: (1 + n) * F - beta * F - math.sqrt(1 + beta * (beta - 1) * F * F), 1e-6, 50.0,
+                      xtol=1e-15)
+        assert whitham_froude(n, beta) == pytest.approx(root, rel=1e-12)
+    assert whitham_froude(1.5, 1.25) == pytest.approx(math.sqrt(0.8), rel=1e-14)
+    assert whitham_froude(0.1, 1.2) == math.inf  # the kinematic wave never catches up
+
+
+def test_film_growth_rate_changes_sign_at_the_benjamin_yih_threshold():
+    """Long-wave growth of a Newtonian film: zero at R = U_s h / nu = (5/4) cot(theta) (Re on the
+    mean speed 5/6 cot(theta)), negative below, positive above, and ~ k^2."""
+    from scipy.optimize import brentq
+
+    from slidewave.analysis.incline import film_growth_rate
+
+    g, h, theta = 9.81, 0.02, math.atan(0.7)
+    u_s = lambda nu: g * math.sin(theta) * h * h / (2 * nu)  # noqa: E731
+    nu_c = brentq(lambda nu: u_s(nu) * h / nu - 1.25 / math.tan(theta), 1e-4, 1e-1, xtol=1e-16)
+    assert nu_c == pytest.approx(3.5499e-3, rel=1e-4)
+    k = 2 * math.pi / 0.4
+    scale = k * k * h * u_s(nu_c)
+    assert abs(film_growth_rate(k, h, nu_c, g, theta)) < 1e-12 * scale
+    assert film_growth_rate(k, h, 1.2 * nu_c, g, theta) < 0 < film_growth_rate(k, h, 0.8 * nu_c, g, theta)
+    nu = 2.5e-3
+    assert film_growth_rate(2 * k, h, nu, g, theta) == pytest.approx(4 * film_growth_rate(k, h, nu, g, theta), rel=1e-14)
+    R = u_s(nu) * h / nu
+    assert film_growth_rate(k, h, nu, g, theta) == pytest.approx(
+        k * k * h * u_s(nu) * (8 * R / 15 - 2 / (3 * math.tan(theta))), rel=1e-14)
+
+
+def test_mode_amplitude_of_a_sampled_cosine():
+    from slidewave.analysis.incline import mode_amplitude
+
+    L, n = 0.4, 200
+    x = (np.arange(n) + 0.5) * L / n
+    for amp, phase in ((1e-3, 0.0), (2.5e-4, 1.1), (1e-5, -2.9)):
+        depth = 0.02 + amp * np.cos(2 * np.pi * x / L + phase) + 3e-4 * np.cos(4 * np.pi * x / L)
+        A = mode_amplitude(depth, L)
+        assert abs(A) == pytest.approx(amp, rel=1e-12)
+        assert np.angle(A) == pytest.approx(phase, abs=1e-10)
+        assert abs(mode_amplitude(depth, L, mode=2)) == pytest.approx(3e-4, rel=1e-10)
+    stack = np.stack([np.full(n, 0.02), 0.02 + 1e-3 * np.cos(2 * np.pi * x / L)])
+    assert np.allclose(np.abs(mode_amplitude(stack, L)), [0.0, 1e-3], atol=1e-15)

@@ -8,12 +8,17 @@ the shear rate integrates to the Bagnold profile (GDR MiDi 2004):
     u(z) = (2/3) (I_theta / d) sqrt(g cos(theta)) (h^1.5 - (h - z)^1.5)         [m/s]
 
 (rho_s = rho, the grains' density, as in ``incline_bagnold.toml``). NumPy, host side.
+
+Such layers are unstable to long surface waves (roll waves) above a threshold Froude number;
+``whitham_froude``, ``film_growth_rate`` and ``mode_amplitude`` are for measuring that
+(``validation/roll_waves.py``).
 """
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["steady_inertial_number", "bagnold_velocity", "bagnold_flux", "wall_distance", "oblique_layer"]
+__all__ = ["steady_inertial_number", "bagnold_velocity", "bagnold_flux", "wall_distance", "oblique_layer",
+           "whitham_froude", "film_growth_rate", "mode_amplitude"]
 
 
 def _mu_of_I(friction, I):
@@ -57,6 +62,44 @@ def bagnold_flux(h: float, I: float, d: float, g_normal: float) -> float:
     """Volume flux per unit width (m^2/s) of the Bagnold layer: the integral of u over 0 ... h,
     (2/3) (I / d) sqrt(g cos(theta)) (3/5) h^2.5."""
     return (2.0 / 3.0) * (I / d) * np.sqrt(g_normal) * 0.6 * h ** 2.5
+
+
+def whitham_froude(exponent: float, shape_factor: float = 1.0) -> float:
+    """Threshold Froude number u_mean / sqrt(g cos(theta) h) of long surface waves on a layer
+    whose uniform flow has u_mean ~ h^exponent at a fixed slope, in the depth-averaged
+    (Saint-Venant) equations with momentum flux shape_factor h u_mean^2: unstable where the
+    kinematic wave speed (1 + exponent) u_mean outruns the faster dynamic one,
+    shape_factor u_mean + sqrt(g cos(theta) h + shape_factor (shape_factor - 1) u_mean^2) (Whitham 1974).
+    Bagnold layers (exponent 3/2): 2/3 with a plug profile (shape factor 1; Forterre & Pouliquen
+    2003), sqrt(4/5) = 0.894 with the Bagnold profile's 5/4. A Newtonian film (exponent 2) with a
+    plug profile: 1/2."""
+    a = 1.0 + exponent - shape_factor
+    b = shape_factor * (shape_factor - 1.0)
+    if a * a <= b:
+        return float("inf")  # the kinematic wave never outruns the dynamic one
+    return float(1.0 / np.sqrt(a * a - b))
+
+
+def film_growth_rate(k: float, h: float, nu: float, g: float, theta: float) -> float:
+    """Growth rate (1/s) of a long surface wave, wavenumber k (1/m), on a Newtonian film h (m)
+    deep, kinematic viscosity nu (m^2/s), down a plane at theta (rad) under gravity g (m/s^2):
+    the first term of the long-wave expansion of the Orr-Sommerfeld problem (Benjamin 1957, Yih
+    1963), sigma = k^2 h U_s (8 R / 15 - (2/3) cot(theta)) with the surface speed
+    U_s = g sin(theta) h^2 / (2 nu) and R = U_s h / nu; zero at R_c = (5/4) cot(theta). The
+    next term is of relative order (k h)^2."""
+    u_s = g * np.sin(theta) * h * h / (2.0 * nu)
+    R = u_s * h / nu
+    return float(k * k * h * u_s * (8.0 * R / 15.0 - 2.0 / (3.0 * np.tan(theta))))
+
+
+def mode_amplitude(depth, length: float, mode: int = 1):
+    """Complex amplitude of Fourier mode ``mode`` of a periodic depth profile: depth(x) ~
+    mean + Re(A exp(2 pi i mode x / length)), from the depths (m) of N equal columns at
+    x_j = (j + 1/2) length / N (the last axis). |A| in m, arg A in rad."""
+    depth = np.asarray(depth, dtype=float)
+    n = depth.shape[-1]
+    x = (np.arange(n) + 0.5) * length / n
+    return 2.0 / n * np.sum(depth * np.exp(-2j * np.pi * mode * x / length), axis=-1)
 
 
 def wall_distance(x, y, slope: float, b: float, period: float):
