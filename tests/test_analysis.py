@@ -461,12 +461,12 @@ def test_whitham_froude_is_where_the_kinematic_wave_meets_the_dynamic_one():
     assert whitham_froude(0.1, 1.2) == math.inf  # the kinematic wave never catches up
 
 
-def test_film_growth_rate_changes_sign_at_the_benjamin_yih_threshold():
-    """Long-wave growth of a Newtonian film: zero at R = U_s h / nu = (5/4) cot(theta) (Re on the
+def test_long_wave_growth_rate_changes_sign_at_the_benjamin_yih_threshold():
+    """First term of the film's growth rate: zero at R = U_s h / nu = (5/4) cot(theta) (Re on the
     mean speed 5/6 cot(theta)), negative below, positive above, and ~ k^2."""
     from scipy.optimize import brentq
 
-    from slidewave.analysis.incline import film_growth_rate
+    from slidewave.analysis.film_stability import long_wave_growth_rate
 
     g, h, theta = 9.81, 0.02, math.atan(0.7)
     u_s = lambda nu: g * math.sin(theta) * h * h / (2 * nu)  # noqa: E731
@@ -474,13 +474,74 @@ def test_film_growth_rate_changes_sign_at_the_benjamin_yih_threshold():
     assert nu_c == pytest.approx(3.5499e-3, rel=1e-4)
     k = 2 * math.pi / 0.4
     scale = k * k * h * u_s(nu_c)
-    assert abs(film_growth_rate(k, h, nu_c, g, theta)) < 1e-12 * scale
-    assert film_growth_rate(k, h, 1.2 * nu_c, g, theta) < 0 < film_growth_rate(k, h, 0.8 * nu_c, g, theta)
+    assert abs(long_wave_growth_rate(k, h, nu_c, g, theta)) < 1e-12 * scale
+    assert long_wave_growth_rate(k, h, 1.2 * nu_c, g, theta) < 0 < long_wave_growth_rate(k, h, 0.8 * nu_c, g, theta)
     nu = 2.5e-3
-    assert film_growth_rate(2 * k, h, nu, g, theta) == pytest.approx(4 * film_growth_rate(k, h, nu, g, theta), rel=1e-14)
-    R = u_s(nu) * h / nu
-    assert film_growth_rate(k, h, nu, g, theta) == pytest.approx(
-        k * k * h * u_s(nu) * (8 * R / 15 - 2 / (3 * math.tan(theta))), rel=1e-14)
+    assert long_wave_growth_rate(2 * k, h, nu, g, theta) == pytest.approx(
+        4 * long_wave_growth_rate(k, h, nu, g, theta), rel=1e-14)
+
+
+def _shoot_surface_mode(alpha, R, cot, c):
+    """The film's surface mode by shooting (an independent check of the collocation): two
+    solutions of Orr-Sommerfeld from the base, the surface conditions' determinant zeroed in c
+    by a complex secant."""
+    from scipy.integrate import solve_ivp
+
+    def rhs(y, Y, c):
+        phi, d1, d2, d3 = Y
+        U = 2 * y - y * y
+        d4 = 2 * alpha**2 * d2 - alpha**4 * phi + 1j * alpha * R * ((U - c) * (d2 - alpha**2 * phi) + 2 * phi)
+        return [d1, d2, d3, d4]
+
+    def det(c):
+        cols = []
+        for y0 in ([0, 0, 1, 0], [0, 0, 0, 1]):
+            phi, d1, d2, d3 = solve_ivp(rhs, (0, 1), np.array(y0, complex), args=(c,), method="DOP853",
+                                        rtol=1e-12, atol=1e-14).y[:, -1]
+            eta = phi / (c - 1)
+            cols.append((d2 + alpha**2 * phi - 2 * eta,
+                         d3 - (3 * alpha**2 + 1j * alpha * R * (1 - c)) * d1 - 2j * alpha * cot * eta))
+        return (cols[0][0] * cols[1][1] - cols[1][0] * cols[0][1]) * (c - 1) ** 2
+
+    c0, c1 = c * (1 + 1e-4), c
+    f0, f1 = det(c0), det(c1)
+    for _ in range(40):
+        c0, c1, f0 = c1, c1 - f1 * (c1 - c0) / (f1 - f0), f1
+        if abs(c1 - c0) < 1e-13:
+            break
+        f1 = det(c1)
+    return c1
+
+
+def test_film_surface_mode_against_shooting_and_its_long_wave_limit():
+    """The collocated Orr-Sommerfeld surface mode: converged in the number of points, equal to an
+    independent shooting solution at the roll-wave validation's k h = 0.314, and tending to the
+    long-wave first term (error ~ (k h)^2) and its threshold (5/4) cot(theta) as k h -> 0."""
+    from scipy.optimize import brentq
+
+    from slidewave.analysis.film_stability import film_wave, long_wave_growth_rate, surface_mode
+
+    cot = 0.7 ** -1
+    alpha = 2 * math.pi / 0.4 * 0.02
+    c = surface_mode(alpha, 3.6, cot)
+    assert abs(surface_mode(alpha, 3.6, cot, n=48) - c) < 1e-10
+    assert abs(_shoot_surface_mode(alpha, 3.6, cot, 2.0 + 0.1j) - c) < 1e-9
+    for R in (1.0, 3.6):
+        lw = 8 * R / 15 - 2 * cot / 3
+        err = [surface_mode(a, R, cot).imag / a - lw for a in (1e-2, 1e-3)]
+        assert abs(err[1]) < 1e-4 * abs(lw)
+        assert err[0] / err[1] == pytest.approx(100.0, rel=0.02)  # the next term is (k h)^2
+        assert surface_mode(1e-3, R, cot).real == pytest.approx(2.0, abs=1e-5)
+    Rc = brentq(lambda R: surface_mode(1e-3, R, cot).imag, 1.0, 3.0, xtol=1e-12)
+    assert Rc == pytest.approx(1.25 * cot, rel=1e-5)
+    # at the validation's wavelength the first term is far off: the exact threshold is higher
+    Rc = brentq(lambda R: surface_mode(alpha, R, cot).imag, 1.0, 4.0, xtol=1e-12)
+    assert Rc == pytest.approx(2.44254, rel=1e-5)
+    g, h, theta, k = 9.81, 0.02, math.atan(0.7), 2 * math.pi / 0.4
+    sigma, speed = film_wave(k, h, 2.5e-3, g, theta)
+    assert sigma == pytest.approx(0.52923, rel=1e-4) and long_wave_growth_rate(k, h, 2.5e-3, g, theta) > 4 * sigma
+    u_mean = g * math.sin(theta) * h * h / (3 * 2.5e-3)
+    assert speed / u_mean == pytest.approx(2.66552, rel=1e-5)
 
 
 def test_mode_amplitude_of_a_sampled_cosine():

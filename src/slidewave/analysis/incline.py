@@ -10,15 +10,15 @@ the shear rate integrates to the Bagnold profile (GDR MiDi 2004):
 (rho_s = rho, the grains' density, as in ``incline_bagnold.toml``). NumPy, host side.
 
 Such layers are unstable to long surface waves (roll waves) above a threshold Froude number;
-``whitham_froude``, ``film_growth_rate`` and ``mode_amplitude`` are for measuring that
-(``validation/roll_waves.py``).
+``whitham_froude`` and ``mode_amplitude`` are for measuring that (``validation/roll_waves.py``;
+the Newtonian film's exact linear theory is ``analysis.film_stability``).
 """
 from __future__ import annotations
 
 import numpy as np
 
 __all__ = ["steady_inertial_number", "bagnold_velocity", "bagnold_flux", "wall_distance", "oblique_layer",
-           "whitham_froude", "film_growth_rate", "mode_amplitude"]
+           "whitham_froude", "mode_amplitude"]
 
 
 def _mu_of_I(friction, I):
@@ -78,18 +78,6 @@ def whitham_froude(exponent: float, shape_factor: float = 1.0) -> float:
     if a * a <= b:
         return float("inf")  # the kinematic wave never outruns the dynamic one
     return float(1.0 / np.sqrt(a * a - b))
-
-
-def film_growth_rate(k: float, h: float, nu: float, g: float, theta: float) -> float:
-    """Growth rate (1/s) of a long surface wave, wavenumber k (1/m), on a Newtonian film h (m)
-    deep, kinematic viscosity nu (m^2/s), down a plane at theta (rad) under gravity g (m/s^2):
-    the first term of the long-wave expansion of the Orr-Sommerfeld problem (Benjamin 1957, Yih
-    1963), sigma = k^2 h U_s (8 R / 15 - (2/3) cot(theta)) with the surface speed
-    U_s = g sin(theta) h^2 / (2 nu) and R = U_s h / nu; zero at R_c = (5/4) cot(theta). The
-    next term is of relative order (k h)^2."""
-    u_s = g * np.sin(theta) * h * h / (2.0 * nu)
-    R = u_s * h / nu
-    return float(k * k * h * u_s * (8.0 * R / 15.0 - 2.0 / (3.0 * np.tan(theta))))
 
 
 def mode_amplitude(depth, length: float, mode: int = 1):
