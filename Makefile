@@ -29,6 +29,7 @@ validate: $(STAMP)
 	$(BIN)/python validation/dam_break.py
 	$(BIN)/python validation/lid_cavity.py
 	$(BIN)/python validation/oblique_bagnold.py
+	$(BIN)/python validation/roll_waves.py
 	$(BIN)/python validation/collapses.py
 
 bench: $(STAMP)

@@ -603,3 +603,29 @@ def test_regularised_mu_i_has_no_slip_lines(tmp_path):
     assert max(lines["mu_I"]) >= 3
     assert max(lines["regularised"]) == 0
     assert abs(runout["regularised"] - runout["mu_I"]) / runout["mu_I"] < 0.05
+
+
+@pytest.mark.parametrize("nu, sigma_exact", [(2.5e-3, 0.52923), (4.0e-3, -0.43867)])
+def test_a_film_wave_grows_or_decays_at_the_orr_sommerfeld_rate(nu, sigma_exact):
+    """examples/roll_waves.toml with a Newtonian film (h0 = 20 mm, 35 deg, periodic over 20 h0,
+    air above), its depth perturbed by 2 % in the longest wave (k h0 = 0.314), 200 x 32 cells,
+    1.5 s: the wave's amplitude grows (R = U_s h / nu = 3.60) or decays (R = 1.41) at the exact
+    linear rate (the Orr-Sommerfeld surface mode, ``analysis.film_stability``; the long-wave first
+    term would say +2.15 and -0.28 1/s) and travels at its speed. The coarse version of
+    validation/roll_waves.py (3 s; sigma - exact = +0.018 / +0.016 1/s, 3.4 % / 3.7 % of it, at
+    200 x 32 and +0.003 / +0.010 1/s at 400 x 64; the speed 0.2 - 0.3 % fast)."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parents[1] / "validation"))
+    import roll_waves
+
+    from slidewave.analysis.film_stability import film_wave
+
+    r = roll_waves.run("newtonian", nu, 1, t_end=1.5, save=False)
+    sigma, c = film_wave(2 * np.pi / 0.4, 0.02, nu, 9.81, np.arctan(0.7))
+    assert sigma == pytest.approx(sigma_exact, rel=1e-4)
+    print(f"film wave nu {nu}: sigma {r['sigma']:+.4f} (exact {sigma:+.4f}), c {r['c']:.4f} (exact {c:.4f}) m/s")
+    assert r["failed"] is None and r["v_ok"] and r["p_ok"]
+    assert abs(r["sigma"] - sigma) < 0.05 * abs(sigma)
+    assert abs(r["c"] / c - 1) < 0.01
+    assert abs(r["volume_change"]) < 1e-12

@@ -75,6 +75,8 @@ CASES: dict[str, CaseInfo] = {c.id: c for c in (
              "incline_bagnold"),
     CaseInfo("oblique_bagnold", "the Bagnold layer on a cut-cell wall at 35 deg to the grid (regularised mu(I))", "",
              "oblique_bagnold"),
+    CaseInfo("roll_waves", "long surface waves on a mu(I) layer down a periodic incline, air above", "",
+             "roll_waves"),
 )}
 
 
