@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 from pathlib import Path
 
 import jax
@@ -38,6 +37,8 @@ from slidewave.analysis.incline import (bagnold_flux, bagnold_velocity, oblique_
 from slidewave.io.atomic import atomic_write_text
 from slidewave.io.case import load_case
 from slidewave.runner import build
+
+from marching import march
 
 jax.config.update("jax_enable_x64", True)
 
@@ -128,25 +129,14 @@ def run(rheo: str, nx: int, start: str = "analytic", t_end: float = 3.0, save: b
     if start == "analytic":
         s = s._replace(u=_faces_velocity(g, geom, exact))
         s = s._replace(u=model.initial_velocity(s, geom))
-    step = jax.jit(model.step)
-    stop = jnp.asarray(t_end)
-    t0 = time.perf_counter()
-    s, info = step(s, geom, stop)
-    jax.block_until_ready(s.u)
-    compile_s = time.perf_counter() - t0
-    infos = [jax.device_get(info)]
-    t0 = time.perf_counter()
-    q_late, failed = None, None
-    while float(s.t) < t_end * (1 - 1e-12):
-        s, info = step(s, geom, stop)
-        info = jax.device_get(info)
-        infos.append(info)
-        if not bool(info.finite):
-            failed = f"non-finite at t = {float(s.t):.3f} s"
-            break
-        if q_late is None and float(s.t) >= t_end - late:
-            q_late = measure(model, geom, s, exact)["flux"]
-    wall = time.perf_counter() - t0
+    late_flux = []
+
+    def after(s):  # the flow rate once, ``late`` s before the end
+        if not late_flux and float(s.t) >= t_end - late:
+            late_flux.append(measure(model, geom, s, exact)["flux"])
+
+    s, infos, compile_s, wall, failed = march(model, geom, s, t_end, after)
+    q_late = late_flux[0] if late_flux else None
     out = dict(rheology=rheo, nx=nx, ny=g.shape[1], across=exact.h / g.dx[1], start=start, t_end=t_end,
                steps=len(infos), wall_s=wall, compile_s=compile_s, h=exact.h, I_theta=exact.I, u_s=exact.u_s,
                flux_exact=exact.flux, v_ok=all(bool(i.v_ok) for i in infos),

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 from pathlib import Path
 
 import jax
@@ -45,6 +44,8 @@ from slidewave.analysis.incline import (bagnold_flux, bagnold_velocity, mode_amp
 from slidewave.io.atomic import atomic_write_text
 from slidewave.io.case import load_case
 from slidewave.runner import build
+
+from marching import march
 
 jax.config.update("jax_enable_x64", True)
 
@@ -132,30 +133,16 @@ def run(material: str, value: float, grid: int = 1, t_end: float | None = None, 
     s, L, k = _start(model, geom, s, sand, layer)
     dz = model.grid.dx[1]
     depth = jax.jit(lambda a: jnp.sum(a[sand], axis=1) * dz)
-    step = jax.jit(model.step)
-    stop = jnp.asarray(t_end)
-    ts, amps, phases = [0.0], [], []
-    A = mode_amplitude(np.asarray(depth(s.alpha)), L)
-    amps.append(abs(A)), phases.append(np.angle(A))
-    vol0 = float(np.asarray(depth(s.alpha)).sum())
-    t0 = time.perf_counter()
-    s, info = step(s, geom, stop)
-    jax.block_until_ready(s.u)
-    compile_s = time.perf_counter() - t0
-    infos, failed = [jax.device_get(info)], None
-    t0 = time.perf_counter()
-    while True:
+    ts, amps, phases = [], [], []
+
+    def record(s):  # the wave's amplitude and phase; stop past 20 % of h0 (nonlinear: no more to fit)
         A = mode_amplitude(np.asarray(depth(s.alpha)), L)
         ts.append(float(s.t)), amps.append(abs(A)), phases.append(np.angle(A))
-        if float(s.t) >= t_end * (1 - 1e-12) or (amps[-1] > 0.2 * H0 and ts[-1] > T_FIT):
-            break  # (past 20 % of h0 the wave is nonlinear: no more to fit)
-        s, info = step(s, geom, stop)
-        info = jax.device_get(info)
-        infos.append(info)
-        if not bool(info.finite):
-            failed = f"non-finite at t = {float(s.t):.3f} s"
-            break
-    wall = time.perf_counter() - t0
+        return amps[-1] > 0.2 * H0 and ts[-1] > T_FIT
+
+    record(s)
+    vol0 = float(np.asarray(depth(s.alpha)).sum())
+    s, infos, compile_s, wall, failed = march(model, geom, s, t_end, record)
     ts, amps = np.asarray(ts), np.asarray(amps)
     sigma, window = growth(ts, amps, T_FIT, A_FIT * H0)
     ph = np.unwrap(np.asarray(phases))
