@@ -19,6 +19,7 @@ from .grid.mac import Grid
 from .models.two_component import Geometry, Inlet, Model, Numerics, Physics, State, edge_mean
 from .numerics.boundary import all_neumann, periodic_axes
 from .numerics.kinematics import cell_velocity, strain_rate_norm
+from .rheology.kinematics import strain_rate
 
 
 class SimulationError(Exception):
@@ -418,7 +419,7 @@ def make_field_fn(model: Model, components):
         a = model.full_fractions(s.alpha) * (geom.open_frac > 0)[None]
         rho = model.density(s.alpha)
         L = model.velocity_gradient(s.u, geom, model.wall_velocity(s.t))
-        eta = model.viscosity(s.alpha, s.u, s.p, D=0.5 * (L + jnp.swapaxes(L, -1, -2)), geom=geom)
+        eta = model.viscosity(s.alpha, s.u, s.p, D=strain_rate(L), geom=geom)
         out = {f"alpha.{c}": a[k] for k, c in enumerate(components)}
         out.update(p=s.p, u=cell_velocity(g, s.u), rho=rho, nu=eta / rho, D_norm=strain_rate_norm(L))
         return out

@@ -23,6 +23,7 @@ from ..grid.mac import Grid
 from ..numerics import stencil as st
 from ..numerics.boundary import Sides, periodic_axes, pressure_dirichlet
 from ..numerics.kinematics import embedded_wall_gradient, filtered_121, velocity_gradient
+from ..rheology.kinematics import strain_rate
 from ..numerics.momentum import advect_momentum, face_density
 from ..numerics.pressure import (PressureSolver, divergence, face_conductance, face_gradient, flux_scale,
                                  gradient_update)
@@ -283,8 +284,7 @@ class Model:
                 eta = eta + a[k] * mu_k
                 continue
             if D is None:
-                L = self.velocity_gradient(u, geom, wall)
-                D = 0.5 * (L + jnp.swapaxes(L, -1, -2))
+                D = strain_rate(self.velocity_gradient(u, geom, wall))
             rho_k = self.phys.rho[k]
             # MC / MN take the Lode angle of the filtered strain rate (physics.lode_strain_rate)
             D_lode = (filtered_121(D, self.grid.ndim)
@@ -525,8 +525,7 @@ class Model:
         cut_head = geom.has_wall_cells and self._wall_head is not None
         D = None
         if cut_head:
-            L = self.velocity_gradient(u_rheo, geom, wall)
-            D = 0.5 * (L + jnp.swapaxes(L, -1, -2))
+            D = strain_rate(self.velocity_gradient(u_rheo, geom, wall))
         eta = self.viscosity(alpha, u_rheo, p_rheo, D=D, wall=wall, geom=geom)
         gradp = self.pressure_gradient(s.p, s.u)
         vol, vol_frac = self.face_vol, None
