@@ -355,6 +355,44 @@ def test_column_draining_through_open_ends_reaches_torricelli_speed(inflow_press
         assert abs(v.mean() - G * 1.0) < 1e-9, v.mean()
 
 
+def test_open_sides_carry_their_normal_velocity_along_the_side():
+    """w = A sin(k x), uniform in z, carried along x at U = 1 m/s through a channel periodic in x
+    and open at top and bottom (static p = 0 on both, no gravity, nu 1e-10 m^2/s): divergence
+    free, so the projection does nothing, and every row of w faces, the two open sides' included,
+    is transported by the same momentum advection. w stays uniform in z to the solvers' round-off
+    and moves along x. Before 2026-12-22 the open sides' normal velocity was not advected: it stood still
+    under the passing wave (rows 0.13 A apart after 10 steps), and a mu(I) layer under an open top
+    (examples/incline_bagnold.toml on 40 x 40 cells) grew a travelling wave from it."""
+    U, A, k = 1.0, 0.01, 2 * np.pi
+    case = make_case(
+        domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [1.0, 0.5], "cells": [32, 16]},
+        materials={"air": {"density": 1.0, "viscosity": {"model": "newtonian", "nu": 1e-10}},
+                   "water": {"density": 1000.0, "viscosity": {"model": "newtonian", "nu": 1e-10}}},
+        initial={"background": "water", "regions": []},
+        boundaries={"x_lo": {"type": "periodic"}, "x_hi": {"type": "periodic"},
+                    "y_lo": {"type": "open", "inflow_pressure": "static"},
+                    "y_hi": {"type": "open", "inflow_pressure": "static"}},
+        physics={"gravity": [0.0, 0.0]},
+        time={"end": 0.15, "dt_max": 0.015, "dt_init": 0.015})
+    model, geom, s, comps = build(case)
+    g = model.grid
+    x = g.centers(0)[:, None] * np.ones(g.face_shape(1))
+    s = model.initial_state(s.alpha, u=(jnp.full(g.face_shape(0), U), jnp.asarray(A * np.sin(k * x))))
+    step = jax.jit(model.step)
+    for _ in range(10):
+        s, info = step(s, geom, jnp.asarray(0.15))
+    w = np.asarray(s.u[1])
+    assert float(s.t) == pytest.approx(0.15, rel=1e-12)
+    # round-off of the solves (tol 1e-12) against the flow speed: measured 2.1e-12 U
+    assert np.max(np.abs(w - w[:, 8:9])) < 1e-10 * U, np.max(np.abs(w - w[:, 8:9]))
+    # carried by U t = 0.15 m: the wave's phase moved by k U t (van Leer flattens its crests a
+    # little, so the phase and not the shape)
+    shift = np.angle(np.fft.rfft(w[:, 8])[1] / np.fft.rfft(A * np.sin(k * g.centers(0)))[1])
+    print(f"open sides: rows equal to {np.max(np.abs(w - w[:, 8:9])):.2e} m/s, phase {-shift:.4f} rad "
+          f"against k U t = {k * U * 0.15:.4f}")
+    assert abs(-shift / (k * U * 0.15) - 1) < 0.02
+
+
 def test_inlet_delivers_its_volume():
     """Water enters through part of the left wall at 0.5 m/s for 0.1 s over 0.1 m: 0.005 m^2."""
     case = make_case(

@@ -242,6 +242,17 @@ class Model:
         return tuple(jnp.asarray(self.boundary_face_mask(d)) * (geom.face_frac[d] > 0)
                      for d in range(self.grid.ndim))
 
+    def transport_mask(self, geom: Geometry) -> tuple:
+        """Faces whose velocity momentum advection carries: the unknowns and the normal faces of
+        open sides (``fixed_values`` advances those explicitly from the advected value)."""
+        out = list(self.unknown_mask(geom))
+        for d in range(self.grid.ndim):
+            for side, idx in ((0, 0), (1, -1)):
+                if pressure_dirichlet(self.sides[d][side]):
+                    sl = st.sl(self.grid.ndim, d, idx)
+                    out[d] = out[d].at[sl].set(jnp.where(geom.face_frac[d][sl] > 0, 1.0, 0.0))
+        return tuple(out)
+
     # --- material fields -------------------------------------------------------------
     def full_fractions(self, alpha):
         bg = 1.0 - jnp.sum(alpha, axis=0)
@@ -502,7 +513,7 @@ class Model:
             * (rho_c[0] * u[d] * dt + jnp.tensordot(rho_c[1:] - rho_c[0], flux[d], axes=1))
             for d in range(g.ndim))
         rho_f = face_density(self.density(s.alpha), self.psolve.periodic)
-        u_star, rho_face = advect_momentum(g, self.sides, u, rho_f, mass_flux, self.unknown_mask(geom),
+        u_star, rho_face = advect_momentum(g, self.sides, u, rho_f, mass_flux, self.transport_mask(geom),
                                            self.num.limiter, rho_floor=min(phys.rho), wall=wall)
         return alpha, u_star, rho_face
 
@@ -534,7 +545,7 @@ class Model:
             vol = tuple(v * f for v, f in zip(vol, vol_frac))
         rhs = tuple(rho_face[d] * vol[d] * u_star[d] / dt
                     + vol[d] * (rho_face[d] * phys.gravity[d] - gradp[d]) for d in range(g.ndim))
-        u_fixed = self.fixed_values(u, gradp, face_density(self.density(alpha), self.psolve.periodic), dt)
+        u_fixed = self.fixed_values(u, u_star, gradp, face_density(self.density(alpha), self.psolve.periodic), dt)
         # absolute floor: the residual is measured against the momentum and weight it balances,
         # so a fluid at rest (rhs ~ round-off) does not chase round-off
         mask = self.unknown_mask(geom)
@@ -694,11 +705,12 @@ class Model:
                 grad[d] = grad[d].at[sl].add((2.0 / g.dx[d]) * (pb if side == 1 else -pb))
         return tuple(grad)
 
-    def fixed_values(self, u, gradp, rho_face, dt):
+    def fixed_values(self, u, u_star, gradp, rho_face, dt):
         """Velocity on the faces the viscous solve does not touch.
 
-        Walls and solids: as given (0 or the inlet speed). Open sides: the normal velocity is
-        advanced explicitly by gravity and the pressure gradient; the projection then corrects it.
+        Walls and solids: as given in ``u`` (0 or the inlet speed at the step's end). Open sides:
+        the normal velocity, advected like the faces inside (``u_star``), is advanced explicitly
+        by gravity and the pressure gradient; the projection then corrects it.
         """
         g = self.grid
         out = []
@@ -707,7 +719,7 @@ class Model:
             for side, idx in ((0, 0), (1, -1)):
                 if pressure_dirichlet(self.sides[d][side]):
                     sl = st.sl(g.ndim, d, idx)
-                    ud = ud.at[sl].add(dt * (self.phys.gravity[d] - gradp[d][sl] / rho_face[d][sl]))
+                    ud = ud.at[sl].set(u_star[d][sl] + dt * (self.phys.gravity[d] - gradp[d][sl] / rho_face[d][sl]))
             out.append(ud)
         return tuple(out)
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..grid.mac import Grid
 from . import stencil as st
-from .boundary import Sides, periodic_axes, tangential_sign, wall_pair
+from .boundary import Sides, periodic_axes, pressure_dirichlet, tangential_sign, wall_pair
 from .viscous import _volume
 
 
@@ -88,6 +88,13 @@ def advect_momentum(grid: Grid, sides: Sides, u: tuple, rho_face: tuple, mass_fl
     sides (``boundary.wall_pair``; None: at rest). Returns (u_star, rho_star) on faces; fixed
     faces (mask 0) keep their velocity and density.
 
+    The normal velocity on an open side (mask 1 there: ``TwoComponentModel.transport_mask``)
+    lives in the half cell inside the side; what crosses the side carries that face's own
+    velocity (zero normal gradient), out or in. Without this transport an open side's normal
+    velocity stood still under a flow along the side while the faces below it were carried: a
+    mu(I) layer under an open top grew a travelling wave (examples/incline_bagnold.toml on
+    40 x 40 cells, mode 3, e-folding at about 13 1/s, the surface 6 % slow).
+
     On inlets the tangential velocity carried across the side is the inlet's own (0 or its
     tangential velocity), not an upwind value from the mirrored ghost: the inflow brings exactly
     the velocity the inlet prescribes (other walls have no mass flux through them).
@@ -109,8 +116,16 @@ def advect_momentum(grid: Grid, sides: Sides, u: tuple, rho_face: tuple, mass_fl
             if e == d:
                 F = st.avg(mass_flux[d], d)  # at cell centres
                 q = _face_value(u[d], d, F, limiter, periodic[d])
-                mom = mom - st.diff(pad(F * q, d), d)
-                mass = mass - st.diff(pad(F, d), d)
+                Fq, Fm = pad(F * q, d), pad(F, d)
+                if not periodic[d]:  # open sides: the side's own flux and velocity beyond
+                    for k, idx in ((0, 0), (1, -1)):
+                        if pressure_dirichlet(sides[d][k]):
+                            b = st.sl(nd, d, slice(idx, None) if k else slice(0, 1))
+                            Fb = mass_flux[d][b]
+                            Fq = Fq.at[b].set(Fb * u[d][b])
+                            Fm = Fm.at[b].set(Fb)
+                mom = mom - st.diff(Fq, d)
+                mass = mass - st.diff(Fm, d)
             else:
                 F = st.avg(pad(mass_flux[e], d), d)  # on (d, e) edges
                 wp = wall_pair(wall, d, e)
