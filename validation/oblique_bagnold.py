@@ -223,8 +223,10 @@ def report(results: list[dict]):
               "the same wall and grids it converges.", "",
               "Measured apart (`slidewave run examples/incline_bagnold.toml --set domain.cells=[40,40]`, the wall",
               "along the grid with 40 cells along the slope too, d = 2.5 mm, 10 s): plain mu(I) 0.71 %, the regularised",
-              "law 0.54 % of the surface speed, both steady and uniform (|u_z| < 1e-9 m/s). On a grid-aligned wall the",
-              "discrete uniform layer is an exact equilibrium that nothing perturbs; on this wall the cut cells and the",
+              "law 0.54 % of the surface speed, both steady and uniform (|u_z| < 1e-9 m/s); plain mu(I) at d = 1 mm",
+              "0.73 % (since 2026-12-22: the open top's normal velocity is advected). On a grid-aligned wall the",
+              "discrete uniform layer is an equilibrium and what perturbs it decays (under air on 40 x 48 cells: u_z up",
+              "to 8e-5 m/s at 0.8 s, 1e-9 m/s by 4 s); on this wall the cut cells and the",
               "staircase surface perturb it everywhere, and the ill-posed law's error grows with the grid. That",
               "ill-posedness is what amplifies it is the reading all these runs agree with, not a proof."]
     atomic_write_text(HERE / "oblique_bagnold.md", "\n".join(lines) + "\n")
