@@ -393,6 +393,42 @@ def test_open_sides_carry_their_normal_velocity_along_the_side():
     assert abs(-shift / (k * U * 0.15) - 1) < 0.02
 
 
+def _falling_channel(ends):
+    """Water (nu 1e-2 m^2/s) between no-slip walls 0.05 m apart (8 x 16 cells over 0.2 m),
+    ``ends`` the kind of both ends, falling from rest for 2 s (viscous time L^2 / nu 0.25 s)."""
+    ends = ends if isinstance(ends, dict) else {"type": ends}
+    nu = {"model": "newtonian", "nu": 1e-2}
+    case = make_case(
+        domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [0.05, 0.2], "cells": [8, 16]},
+        materials={"air": {"density": 1.0, "viscosity": nu}, "water": {"density": 1000.0, "viscosity": nu}},
+        initial={"background": "water", "regions": []},
+        boundaries={"x_lo": {"type": "no_slip"}, "x_hi": {"type": "no_slip"}, "y_lo": ends, "y_hi": ends},
+        time={"end": 2.0, "dt_max": 0.005, "dt_init": 0.005})
+    model, geom, s, infos = simulate(case)
+    return -np.asarray(s.u[1]), np.asarray(s.p)
+
+
+def test_channel_flow_leaves_through_open_ends_fully_developed():
+    """Gravity-driven flow down a channel open at both ends (static p = 0) against the same
+    channel periodic along the flow, the discrete fully developed (Poiseuille) flow: mid-channel
+    within 1 % of it (measured 0.4 %), and the open ends' own faces within 5 % of the
+    mid-channel profile (4.2 %). The open faces are unknowns of the viscous solve (their half
+    cells); until 2026-12-22 they took gravity and the pressure gradient only, no shear: they
+    ran 20.6 % off the mid-channel profile and the mid-channel 5.1 % off. Not exact: the
+    tangential rows next to an open side take zero shear traction from it (the symmetric stress
+    form's natural condition), which a developed flow's shear does not meet; the ends keep a
+    pressure of up to about 4 % of rho g H (86 Pa here; 61 Pa before), not asserted."""
+    w_per, _ = _falling_channel("periodic")
+    w, p = _falling_channel({"type": "open", "inflow_pressure": "static"})
+    ref = w_per[:, 8]
+    mid = np.max(np.abs(w[:, 8] - ref)) / ref.max()
+    ends = max(np.max(np.abs(w[:, k] - w[:, 8])) for k in (0, -1)) / w[:, 8].max()
+    print(f"open channel: mid {100 * mid:.2f} % off the periodic one, ends {100 * ends:.2f} % off mid, "
+          f"|p| <= {np.abs(p).max():.1f} Pa")
+    assert mid < 0.01
+    assert ends < 0.05
+
+
 def test_inlet_delivers_its_volume():
     """Water enters through part of the left wall at 0.5 m/s for 0.1 s over 0.1 m: 0.005 m^2."""
     case = make_case(

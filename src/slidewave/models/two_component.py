@@ -230,28 +230,27 @@ class Model:
 
     # --- static masks ------------------------------------------------------------------
     def boundary_face_mask(self, d: int) -> np.ndarray:
-        """1 on interior faces normal to d, 0 on the two boundary layers."""
+        """1 on interior faces normal to d and on open sides' faces, 0 on the other boundary layers."""
         m = np.ones(self.grid.face_shape(d))
-        if self.sides[d][0] != "periodic":  # periodic: the first face is an unknown, the last its copy
-            m[st.sl(self.grid.ndim, d, 0)] = 0.0
-        m[st.sl(self.grid.ndim, d, -1)] = 0.0
+        for side, idx in ((0, 0), (1, -1)):
+            kind = self.sides[d][side]
+            # periodic: the first face is an unknown, the last its copy
+            if not (pressure_dirichlet(kind) or (kind == "periodic" and side == 0)):
+                m[st.sl(self.grid.ndim, d, idx)] = 0.0
         return m
 
     def unknown_mask(self, geom: Geometry) -> tuple:
-        """Faces whose velocity the viscous solve determines."""
+        """Faces whose velocity the viscous solve determines (and momentum advection carries).
+
+        An open side's normal velocity is one of them: it lives in the half cell inside the side
+        and takes the shear of the flow beside it, with no viscous normal stress from beyond
+        (``numerics.viscous``). Until 2026-12-22 it was advanced by gravity and the pressure
+        gradient alone: no transport, no viscous stress. Under a flow along the side it stood
+        still (a mu(I) layer under an open top grew a travelling wave, incline_bagnold.toml at
+        40 x 40), and a channel flow leaving through open ends ran 20.6 % off its developed
+        profile there (5.1 % mid-channel; tests/test_core_physics.py)."""
         return tuple(jnp.asarray(self.boundary_face_mask(d)) * (geom.face_frac[d] > 0)
                      for d in range(self.grid.ndim))
-
-    def transport_mask(self, geom: Geometry) -> tuple:
-        """Faces whose velocity momentum advection carries: the unknowns and the normal faces of
-        open sides (``fixed_values`` advances those explicitly from the advected value)."""
-        out = list(self.unknown_mask(geom))
-        for d in range(self.grid.ndim):
-            for side, idx in ((0, 0), (1, -1)):
-                if pressure_dirichlet(self.sides[d][side]):
-                    sl = st.sl(self.grid.ndim, d, idx)
-                    out[d] = out[d].at[sl].set(jnp.where(geom.face_frac[d][sl] > 0, 1.0, 0.0))
-        return tuple(out)
 
     # --- material fields -------------------------------------------------------------
     def full_fractions(self, alpha):
@@ -513,7 +512,7 @@ class Model:
             * (rho_c[0] * u[d] * dt + jnp.tensordot(rho_c[1:] - rho_c[0], flux[d], axes=1))
             for d in range(g.ndim))
         rho_f = face_density(self.density(s.alpha), self.psolve.periodic)
-        u_star, rho_face = advect_momentum(g, self.sides, u, rho_f, mass_flux, self.transport_mask(geom),
+        u_star, rho_face = advect_momentum(g, self.sides, u, rho_f, mass_flux, self.unknown_mask(geom),
                                            self.num.limiter, rho_floor=min(phys.rho), wall=wall)
         return alpha, u_star, rho_face
 
@@ -545,7 +544,6 @@ class Model:
             vol = tuple(v * f for v, f in zip(vol, vol_frac))
         rhs = tuple(rho_face[d] * vol[d] * u_star[d] / dt
                     + vol[d] * (rho_face[d] * phys.gravity[d] - gradp[d]) for d in range(g.ndim))
-        u_fixed = self.fixed_values(u, u_star, gradp, face_density(self.density(alpha), self.psolve.periodic), dt)
         # absolute floor: the residual is measured against the momentum and weight it balances,
         # so a fluid at rest (rhs ~ round-off) does not chase round-off
         mask = self.unknown_mask(geom)
@@ -573,14 +571,14 @@ class Model:
             tol = max(self.num.viscous_tol, PICARD_TOL) if picard else None
         else:
             tol = max(self.num.viscous_tol, tol)
-        u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_star if x0 is None else x0,
+        u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u, u_star if x0 is None else x0,
                                           atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac,
                                           shear_inv=geom.shear_inv, tol=tol, wall=wall, keep=keep)
         pre = jnp.asarray(0)
         if picard:  # one Picard pass: friction from the new sliding speed (O(dt^2) lag)
             pre = vinfo.iterations
             drag = _add_drag(self.wall_drag(u_visc, p_rheo, alpha, eta), embedded)
-            u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u_fixed, u_visc,
+            u_visc, vinfo = self.vsolve.solve(rho_face, eta_solve, dt, mask, rhs, u, u_visc,
                                               atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac,
                                               shear_inv=geom.shear_inv, wall=wall, keep=keep)
         return u_visc, eta, vinfo, pre
@@ -704,24 +702,6 @@ class Model:
                 # the face gradient takes p_b - p_cell (hi) or p_cell - p_b (lo) over h / 2
                 grad[d] = grad[d].at[sl].add((2.0 / g.dx[d]) * (pb if side == 1 else -pb))
         return tuple(grad)
-
-    def fixed_values(self, u, u_star, gradp, rho_face, dt):
-        """Velocity on the faces the viscous solve does not touch.
-
-        Walls and solids: as given in ``u`` (0 or the inlet speed at the step's end). Open sides:
-        the normal velocity, advected like the faces inside (``u_star``), is advanced explicitly
-        by gravity and the pressure gradient; the projection then corrects it.
-        """
-        g = self.grid
-        out = []
-        for d in range(g.ndim):
-            ud = u[d]
-            for side, idx in ((0, 0), (1, -1)):
-                if pressure_dirichlet(self.sides[d][side]):
-                    sl = st.sl(g.ndim, d, idx)
-                    ud = ud.at[sl].set(u_star[d][sl] + dt * (self.phys.gravity[d] - gradp[d][sl] / rho_face[d][sl]))
-            out.append(ud)
-        return tuple(out)
 
     # --- set-up helpers ----------------------------------------------------------------
     def initial_state(self, alpha, u=None, p=None) -> State:

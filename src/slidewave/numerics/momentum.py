@@ -88,12 +88,9 @@ def advect_momentum(grid: Grid, sides: Sides, u: tuple, rho_face: tuple, mass_fl
     sides (``boundary.wall_pair``; None: at rest). Returns (u_star, rho_star) on faces; fixed
     faces (mask 0) keep their velocity and density.
 
-    The normal velocity on an open side (mask 1 there: ``TwoComponentModel.transport_mask``)
-    lives in the half cell inside the side; what crosses the side carries that face's own
-    velocity (zero normal gradient), out or in. Without this transport an open side's normal
-    velocity stood still under a flow along the side while the faces below it were carried: a
-    mu(I) layer under an open top grew a travelling wave (examples/incline_bagnold.toml on
-    40 x 40 cells, mode 3, e-folding at about 13 1/s, the surface 6 % slow).
+    The normal velocity on an open side (an unknown: ``TwoComponentModel.unknown_mask``) lives
+    in the half cell inside the side; what crosses the side carries that face's own velocity
+    (zero normal gradient), out or in.
 
     On inlets the tangential velocity carried across the side is the inlet's own (0 or its
     tangential velocity), not an upwind value from the mirrored ghost: the inflow brings exactly

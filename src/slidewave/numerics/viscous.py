@@ -13,7 +13,12 @@ edges (shear strains), and A u = M u + grad Phi / 2 ... = M u + B^T K B u.
 - walls through ghost values (no-slip: ghost = -u, free-slip / open / axis: ghost = +u); a moving
   wall or an oblique inlet (tangential velocity U_w) has ghost = 2 U_w - u, whose affine part
   goes to the right-hand side (``solve``'s ``wall``), so the operator stays the same SPD matrix;
-- fixed faces (walls, inlets, open-boundary normals, solid faces) are removed by a mask.
+- fixed faces (walls, inlets, solid faces) are removed by a mask; an open side's normal face is
+  an unknown in the half cell inside the side, with no normal viscous stress beyond it. Its
+  shear edges on the side take du_t/dn = 0 (ghost +u), so the normal face feels the shear of
+  the flow beside it, while the tangential faces next to the side get no shear traction from
+  it (this form's natural condition; a developed outflow's shear is not zero there, which
+  leaves a few per cent at open ends, tests/test_core_physics.py).
 
 Multigrid (NUMERICS-NOTES, robust at a 1e8 viscosity contrast): coarse eta and rho by
 arithmetic 2x2 averaging, prolongation linear across a face and constant along it, restriction
