@@ -393,40 +393,46 @@ def test_open_sides_carry_their_normal_velocity_along_the_side():
     assert abs(-shift / (k * U * 0.15) - 1) < 0.02
 
 
-def _falling_channel(ends):
-    """Water (nu 1e-2 m^2/s) between no-slip walls 0.05 m apart (8 x 16 cells over 0.2 m),
-    ``ends`` the kind of both ends, falling from rest for 2 s (viscous time L^2 / nu 0.25 s)."""
+def _falling_channel(ends, mode="planar"):
+    """Water (nu 1e-2 m^2/s) between no-slip walls 0.05 m apart (8 x 16 cells over 0.2 m; in
+    ``mode`` "axisymmetric" a pipe of that radius), ``ends`` the kind of both ends, falling from
+    rest for 2 s (viscous time L^2 / nu 0.25 s)."""
     ends = ends if isinstance(ends, dict) else {"type": ends}
     nu = {"model": "newtonian", "nu": 1e-2}
     case = make_case(
-        domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [0.05, 0.2], "cells": [8, 16]},
+        domain={"mode": mode, "lo": [0.0, 0.0], "hi": [0.05, 0.2], "cells": [8, 16]},
         materials={"air": {"density": 1.0, "viscosity": nu}, "water": {"density": 1000.0, "viscosity": nu}},
         initial={"background": "water", "regions": []},
-        boundaries={"x_lo": {"type": "no_slip"}, "x_hi": {"type": "no_slip"}, "y_lo": ends, "y_hi": ends},
+        boundaries={"x_lo": {"type": "no_slip" if mode == "planar" else "axis"}, "x_hi": {"type": "no_slip"},
+                    "y_lo": ends, "y_hi": ends},
         time={"end": 2.0, "dt_max": 0.005, "dt_init": 0.005})
     model, geom, s, infos = simulate(case)
     return -np.asarray(s.u[1]), np.asarray(s.p)
 
 
-def test_channel_flow_leaves_through_open_ends_fully_developed():
-    """Gravity-driven flow down a channel open at both ends (static p = 0) against the same
-    channel periodic along the flow, the discrete fully developed (Poiseuille) flow: mid-channel
-    within 1 % of it (measured 0.4 %), and the open ends' own faces within 5 % of the
-    mid-channel profile (4.2 %). The open faces are unknowns of the viscous solve (their half
-    cells); until 2026-12-22 they took gravity and the pressure gradient only, no shear: they
-    ran 20.6 % off the mid-channel profile and the mid-channel 5.1 % off. Not exact: the
-    tangential rows next to an open side take zero shear traction from it (the symmetric stress
-    form's natural condition), which a developed flow's shear does not meet; the ends keep a
-    pressure of up to about 4 % of rho g H (86 Pa here; 61 Pa before), not asserted."""
-    w_per, _ = _falling_channel("periodic")
-    w, p = _falling_channel({"type": "open", "inflow_pressure": "static"})
+@pytest.mark.parametrize("mode, mid_tol, end_tol", [("planar", 0.01, 0.05), ("axisymmetric", 0.02, 0.10)])
+def test_channel_flow_leaves_through_open_ends_fully_developed(mode, mid_tol, end_tol):
+    """Gravity-driven flow down a channel (or a pipe) open at both ends (static p = 0) against
+    the same channel periodic along the flow, the discrete developed (Poiseuille) flow. The open
+    faces are unknowns of the viscous solve (their half cells); until 2026-12-22 they took
+    gravity and the pressure gradient only, no shear. Measured (mid-channel off the periodic
+    profile / the open ends' faces off the mid-channel profile / largest |p|):
+
+    - planar: 0.44 % / 4.2 % / 86 Pa (before: 5.1 % / 20.6 % / 61 Pa);
+    - axisymmetric: 1.01 % / 8.1 % / 143 Pa (before: 2.8 % / 26.1 % / 61 Pa).
+
+    Not exact: the tangential rows next to an open side take no shear traction from it (the
+    symmetric stress form's natural condition), which a developed flow's shear does not meet.
+    The ends keep a pressure disturbance of 4-7 % of rho g H, larger than before; not asserted."""
+    w_per, _ = _falling_channel("periodic", mode)
+    w, p = _falling_channel({"type": "open", "inflow_pressure": "static"}, mode)
     ref = w_per[:, 8]
     mid = np.max(np.abs(w[:, 8] - ref)) / ref.max()
     ends = max(np.max(np.abs(w[:, k] - w[:, 8])) for k in (0, -1)) / w[:, 8].max()
-    print(f"open channel: mid {100 * mid:.2f} % off the periodic one, ends {100 * ends:.2f} % off mid, "
+    print(f"open {mode} channel: mid {100 * mid:.2f} % off the periodic one, ends {100 * ends:.2f} % off mid, "
           f"|p| <= {np.abs(p).max():.1f} Pa")
-    assert mid < 0.01
-    assert ends < 0.05
+    assert mid < mid_tol
+    assert ends < end_tol
 
 
 def test_inlet_delivers_its_volume():
