@@ -410,29 +410,64 @@ def _falling_channel(ends, mode="planar"):
     return -np.asarray(s.u[1]), np.asarray(s.p)
 
 
-@pytest.mark.parametrize("mode, mid_tol, end_tol", [("planar", 0.01, 0.05), ("axisymmetric", 0.02, 0.10)])
-def test_channel_flow_leaves_through_open_ends_fully_developed(mode, mid_tol, end_tol):
-    """Gravity-driven flow down a channel (or a pipe) open at both ends (static p = 0) against
-    the same channel periodic along the flow, the discrete developed (Poiseuille) flow. The open
-    faces are unknowns of the viscous solve (their half cells); until 2026-12-22 they took
-    gravity and the pressure gradient only, no shear. Measured (mid-channel off the periodic
-    profile / the open ends' faces off the mid-channel profile / largest |p|):
+@pytest.mark.parametrize("mode", ["planar", "axisymmetric"])
+def test_channel_flow_leaves_through_open_ends_fully_developed(mode):
+    """Gravity-driven flow down a channel (or a pipe) open at both ends (static p = 0) is the
+    same channel's periodic, developed (Poiseuille) flow to round-off, and its pressure is 0.
+    Measured: 6e-12 / 8e-12 of the speed, |p| < 6e-10 Pa. The open faces are unknowns of the
+    viscous solve (their half cells) and the tangential faces beside the side take the developed
+    flow's shear from it (``Model.open_side_traction``). History (mid-channel off the periodic
+    profile / the ends' faces off mid-channel / largest |p|, planar; pipe):
 
-    - planar: 0.44 % / 4.2 % / 86 Pa (before: 5.1 % / 20.6 % / 61 Pa);
-    - axisymmetric: 1.01 % / 8.1 % / 143 Pa (before: 2.8 % / 26.1 % / 61 Pa).
-
-    Not exact: the tangential rows next to an open side take no shear traction from it (the
-    symmetric stress form's natural condition), which a developed flow's shear does not meet.
-    The ends keep a pressure disturbance of 4-7 % of rho g H, larger than before; not asserted."""
+    - until 2026-12-22, open faces with gravity and the pressure gradient only: 5.1 % / 20.6 % /
+      61 Pa; pipe 2.8 % / 26.1 % / 61 Pa;
+    - open faces in the viscous solve, no side traction: 0.44 % / 4.2 % / 86 Pa; pipe 1.01 % /
+      8.1 % / 143 Pa."""
     w_per, _ = _falling_channel("periodic", mode)
     w, p = _falling_channel({"type": "open", "inflow_pressure": "static"}, mode)
     ref = w_per[:, 8]
     mid = np.max(np.abs(w[:, 8] - ref)) / ref.max()
     ends = max(np.max(np.abs(w[:, k] - w[:, 8])) for k in (0, -1)) / w[:, 8].max()
-    print(f"open {mode} channel: mid {100 * mid:.2f} % off the periodic one, ends {100 * ends:.2f} % off mid, "
-          f"|p| <= {np.abs(p).max():.1f} Pa")
-    assert mid < mid_tol
-    assert ends < end_tol
+    print(f"open {mode} channel: mid {mid:.2e} off the periodic one, ends {ends:.2e} off mid, "
+          f"|p| <= {np.abs(p).max():.2e} Pa")
+    assert mid < 1e-9
+    assert ends < 1e-9
+    assert np.abs(p).max() < 1e-6
+
+
+def test_open_side_traction_keeps_a_viscous_outflow_stable():
+    """The side traction is lagged (explicit). A nu = 1 m^2/s channel (viscous CFL 128 at dt
+    5 ms) open at both ends, started from a random divergence-free velocity of 0.1 m/s: it
+    settles to the developed flow (0.2 % at the ends after 1 s, measured), not a growing mode;
+    the lag relaxes slowly there (end pressure 31 Pa after one step, 11 Pa after 200)."""
+    nu = {"model": "newtonian", "nu": 1.0}
+    case = make_case(
+        domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [0.05, 0.2], "cells": [8, 16]},
+        materials={"air": {"density": 1.0, "viscosity": nu}, "water": {"density": 1000.0, "viscosity": nu}},
+        initial={"background": "water", "regions": []},
+        boundaries={"x_lo": {"type": "no_slip"}, "x_hi": {"type": "no_slip"},
+                    "y_lo": {"type": "open", "inflow_pressure": "static"},
+                    "y_hi": {"type": "open", "inflow_pressure": "static"}},
+        time={"end": 1.0, "dt_max": 0.005, "dt_init": 0.005})
+    model, geom, s, comps = build(case)
+    rng = np.random.default_rng(0)
+    m = model.unknown_mask(geom)
+    s = model.initial_state(s.alpha, u=tuple(m[d] * jnp.asarray(0.1 * rng.standard_normal(m[d].shape))
+                                             for d in range(2)))
+    s = s._replace(u=model.initial_velocity(s, geom))
+    step = jax.jit(model.step)
+    p_max = []
+    for _ in range(200):
+        s, info = step(s, geom, jnp.asarray(1.0))
+        p_max.append(float(jnp.abs(s.p).max()))
+    w = -np.asarray(s.u[1])
+    exact = G * 0.05 ** 2 / 8.0  # developed channel flow's peak, m/s (the discrete one is 0.16 % above)
+    ends = np.max(np.abs(w[:, 0] - w[:, 8])) / w[:, 8].max()
+    print(f"nu = 1 open channel: peak {w.max():.5f} m/s (exact {exact:.5f}), ends {100 * ends:.2f} % off mid, "
+          f"end pressure {p_max[0]:.1f} -> {p_max[-1]:.1f} Pa")
+    assert abs(w.max() / exact - 1) < 0.01
+    assert ends < 0.01
+    assert p_max[-1] < p_max[0] and all(b <= a * (1 + 1e-9) for a, b in zip(p_max[20:], p_max[21:]))
 
 
 def test_inlet_delivers_its_volume():

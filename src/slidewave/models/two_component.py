@@ -21,7 +21,7 @@ import numpy as np
 
 from ..grid.mac import Grid
 from ..numerics import stencil as st
-from ..numerics.boundary import Sides, periodic_axes, pressure_dirichlet
+from ..numerics.boundary import Sides, periodic_axes, pressure_dirichlet, tangential_sign
 from ..numerics.kinematics import embedded_wall_gradient, filtered_121, velocity_gradient
 from ..rheology.kinematics import strain_rate
 from ..numerics.momentum import advect_momentum, face_density
@@ -544,6 +544,8 @@ class Model:
             vol = tuple(v * f for v, f in zip(vol, vol_frac))
         rhs = tuple(rho_face[d] * vol[d] * u_star[d] / dt
                     + vol[d] * (rho_face[d] * phys.gravity[d] - gradp[d]) for d in range(g.ndim))
+        if self.has_open_side:
+            rhs = tuple(r + f for r, f in zip(rhs, self.open_side_traction(u_rheo, eta)))
         # absolute floor: the residual is measured against the momentum and weight it balances,
         # so a fluid at rest (rhs ~ round-off) does not chase round-off
         mask = self.unknown_mask(geom)
@@ -582,6 +584,43 @@ class Model:
                                               atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac,
                                               shear_inv=geom.shear_inv, wall=wall, keep=keep)
         return u_visc, eta, vinfo, pre
+
+    @property
+    def has_open_side(self) -> bool:
+        return any(pressure_dirichlet(k) for pair in self.sides for k in pair)
+
+    def open_side_traction(self, u, eta):
+        """Shear force (N; per radian if axisymmetric) on the tangential faces beside open sides,
+        eta du_a/dx_t times their area on the side (a: the side's normal axis, t: tangential).
+
+        The implicit operator's natural condition on an open side is zero shear traction on the
+        tangential faces beside it (the symmetric stress form), while the side's normal faces take
+        the shear of the flow beside them; a developed flow leaving through the side has shear
+        there, and without this term it left 4.2 % (pipe 8.1 %) off its profile with a pressure
+        disturbance of 4-7 % of rho g H at the ends (tests/test_core_physics.py). With it the
+        side's traction is eta du_t/dn (pseudo-traction; du_t/dn = 0 by the ghost), which a
+        developed flow meets exactly. Lagged (``u``: the velocity the rheology takes): at a
+        viscous CFL of 128-2000 it relaxes slowly (an open channel of nu = 1 m^2/s from a random
+        start: end pressure 31 -> 11 Pa in 1 s) but stays stable."""
+        g = self.grid
+        nd = g.ndim
+        f = [jnp.zeros(g.face_shape(d)) for d in range(nd)]
+        for a in range(nd):
+            for k in (0, 1):
+                if not pressure_dirichlet(self.sides[a][k]):
+                    continue
+                lay = st.sl(nd, a, slice(-1, None) if k else slice(0, 1))
+                ua, eta_b = u[a][lay], eta[lay]
+                for t in range(nd):
+                    if t == a:
+                        continue
+                    per = self.psolve.periodic[t]
+                    signs = (None, None) if per else tuple(tangential_sign(kind) for kind in self.sides[t])
+                    dudt = st.diff(st.ghost_pad(ua, t, *signs), t) / g.dx[t]  # on the side's edges
+                    eta_n = st.avg(st.wrap_pad(eta_b, t) if per else st.edge_pad(eta_b, t), t)
+                    area = jnp.asarray(_volume(g, (t, a))[lay]) / (0.5 * g.dx[a])
+                    f[t] = f[t].at[lay].add((1.0 if k else -1.0) * eta_n * dudt * area)
+        return tuple(f)
 
     def embedded_wall_drag(self, eta, geom: Geometry):
         """Implicit no-slip drag of embedded walls per face (kg/s; ``grid.embedded.wall_shear_cells``):

@@ -17,8 +17,8 @@ edges (shear strains), and A u = M u + grad Phi / 2 ... = M u + B^T K B u.
   an unknown in the half cell inside the side, with no normal viscous stress beyond it. Its
   shear edges on the side take du_t/dn = 0 (ghost +u), so the normal face feels the shear of
   the flow beside it, while the tangential faces next to the side get no shear traction from
-  it (this form's natural condition; a developed outflow's shear is not zero there, which
-  leaves a few per cent at open ends, tests/test_core_physics.py).
+  it (this form's natural condition); the model adds that traction, lagged, on the right-hand
+  side (``Model.open_side_traction``), so a developed outflow leaves exactly.
 
 Multigrid (NUMERICS-NOTES, robust at a 1e8 viscosity contrast): coarse eta and rho by
 arithmetic 2x2 averaging, prolongation linear across a face and constant along it, restriction
