@@ -21,7 +21,7 @@ import numpy as np
 
 from ..grid.mac import Grid
 from ..numerics import stencil as st
-from ..numerics.boundary import Sides, periodic_axes, pressure_dirichlet, tangential_sign
+from ..numerics.boundary import Sides, all_neumann, periodic_axes, pressure_dirichlet, tangential_sign
 from ..numerics.kinematics import embedded_wall_gradient, filtered_121, velocity_gradient
 from ..rheology.kinematics import strain_rate
 from ..numerics.momentum import advect_momentum, face_density
@@ -544,7 +544,7 @@ class Model:
             vol = tuple(v * f for v, f in zip(vol, vol_frac))
         rhs = tuple(rho_face[d] * vol[d] * u_star[d] / dt
                     + vol[d] * (rho_face[d] * phys.gravity[d] - gradp[d]) for d in range(g.ndim))
-        if self.has_open_side:
+        if not all_neumann(self.sides):  # an open side
             rhs = tuple(r + f for r, f in zip(rhs, self.open_side_traction(u_rheo, eta)))
         # absolute floor: the residual is measured against the momentum and weight it balances,
         # so a fluid at rest (rhs ~ round-off) does not chase round-off
@@ -584,10 +584,6 @@ class Model:
                                               atol=ROUNDOFF_FLOOR * scale, drag=drag, vol_frac=vol_frac,
                                               shear_inv=geom.shear_inv, wall=wall, keep=keep)
         return u_visc, eta, vinfo, pre
-
-    @property
-    def has_open_side(self) -> bool:
-        return any(pressure_dirichlet(k) for pair in self.sides for k in pair)
 
     def open_side_traction(self, u, eta):
         """Shear force (N; per radian if axisymmetric) on the tangential faces beside open sides,
@@ -774,10 +770,7 @@ class Model:
         rho_f = face_density(self.density(s.alpha), self.psolve.periodic)
         ug = []
         for d in range(g.ndim):
-            m = np.asarray(self.boundary_face_mask(d))
-            for side, idx in ((0, 0), (1, -1)):
-                if pressure_dirichlet(self.sides[d][side]):
-                    m[st.sl(g.ndim, d, idx)] = 1.0
+            m = np.asarray(self.boundary_face_mask(d))  # open sides' faces included
             ug.append(self.phys.gravity[d] * jnp.asarray(m) * (geom.face_frac[d] > 0))
         if any(self.psolve.periodic):
             ug = [st.sync_faces(x, d) if self.psolve.periodic[d] else x for d, x in enumerate(ug)]

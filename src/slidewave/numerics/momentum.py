@@ -88,7 +88,7 @@ def advect_momentum(grid: Grid, sides: Sides, u: tuple, rho_face: tuple, mass_fl
     sides (``boundary.wall_pair``; None: at rest). Returns (u_star, rho_star) on faces; fixed
     faces (mask 0) keep their velocity and density.
 
-    The normal velocity on an open side (an unknown: ``TwoComponentModel.unknown_mask``) lives
+    The normal velocity on an open side (an unknown: ``Model.unknown_mask``) lives
     in the half cell inside the side; what crosses the side carries that face's own velocity
     (zero normal gradient), out or in.
 
