@@ -383,7 +383,8 @@ def test_open_sides_carry_their_normal_velocity_along_the_side():
         s, info = step(s, geom, jnp.asarray(0.15))
     w = np.asarray(s.u[1])
     assert float(s.t) == pytest.approx(0.15, rel=1e-12)
-    # round-off of the solves (tol 1e-12) against the flow speed: measured 2.1e-12 U
+    # round-off of the solves (tol 1e-12) against the flow speed: measured 2.1e-12 U (0 since the
+    # open sides take their shear traction)
     assert np.max(np.abs(w - w[:, 8:9])) < 1e-10 * U, np.max(np.abs(w - w[:, 8:9]))
     # carried by U t = 0.15 m: the wave's phase moved by k U t (van Leer flattens its crests a
     # little, so the phase and not the shape)
