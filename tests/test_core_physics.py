@@ -394,20 +394,27 @@ def test_open_sides_carry_their_normal_velocity_along_the_side():
     assert abs(-shift / (k * U * 0.15) - 1) < 0.02
 
 
-def _falling_channel(ends, mode="planar"):
-    """Water (nu 1e-2 m^2/s) between no-slip walls 0.05 m apart (8 x 16 cells over 0.2 m; in
+OPEN_STATIC = {"type": "open", "inflow_pressure": "static"}
+
+
+def _channel_case(ends, mode="planar", nu=1e-2, end=2.0):
+    """Water (``nu`` m^2/s) between no-slip walls 0.05 m apart (8 x 16 cells over 0.2 m; in
     ``mode`` "axisymmetric" a pipe of that radius), ``ends`` the kind of both ends, falling from
-    rest for 2 s (viscous time L^2 / nu 0.25 s)."""
+    rest for ``end`` s (viscous time L^2 / nu: 0.25 s at nu 1e-2)."""
     ends = ends if isinstance(ends, dict) else {"type": ends}
-    nu = {"model": "newtonian", "nu": 1e-2}
-    case = make_case(
+    visc = {"model": "newtonian", "nu": nu}
+    return make_case(
         domain={"mode": mode, "lo": [0.0, 0.0], "hi": [0.05, 0.2], "cells": [8, 16]},
-        materials={"air": {"density": 1.0, "viscosity": nu}, "water": {"density": 1000.0, "viscosity": nu}},
+        materials={"air": {"density": 1.0, "viscosity": visc}, "water": {"density": 1000.0, "viscosity": visc}},
         initial={"background": "water", "regions": []},
         boundaries={"x_lo": {"type": "no_slip" if mode == "planar" else "axis"}, "x_hi": {"type": "no_slip"},
                     "y_lo": ends, "y_hi": ends},
-        time={"end": 2.0, "dt_max": 0.005, "dt_init": 0.005})
-    model, geom, s, infos = simulate(case)
+        time={"end": end, "dt_max": 0.005, "dt_init": 0.005})
+
+
+def _falling_channel(ends, mode="planar"):
+    """``_channel_case`` run for 2 s: (downward velocity on the w faces, pressure)."""
+    model, geom, s, infos = simulate(_channel_case(ends, mode))
     return -np.asarray(s.u[1]), np.asarray(s.p)
 
 
@@ -425,7 +432,7 @@ def test_channel_flow_leaves_through_open_ends_fully_developed(mode):
     - open faces in the viscous solve, no side traction: 0.44 % / 4.2 % / 86 Pa; pipe 1.01 % /
       8.1 % / 143 Pa."""
     w_per, _ = _falling_channel("periodic", mode)
-    w, p = _falling_channel({"type": "open", "inflow_pressure": "static"}, mode)
+    w, p = _falling_channel(OPEN_STATIC, mode)
     ref = w_per[:, 8]
     mid = np.max(np.abs(w[:, 8] - ref)) / ref.max()
     ends = max(np.max(np.abs(w[:, k] - w[:, 8])) for k in (0, -1)) / w[:, 8].max()
@@ -441,15 +448,7 @@ def test_open_side_traction_keeps_a_viscous_outflow_stable():
     5 ms) open at both ends, started from a random divergence-free velocity of 0.1 m/s: it
     settles to the developed flow (0.2 % at the ends after 1 s, measured), not a growing mode;
     the lag relaxes slowly there (end pressure 31 Pa after one step, 11 Pa after 200)."""
-    nu = {"model": "newtonian", "nu": 1.0}
-    case = make_case(
-        domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [0.05, 0.2], "cells": [8, 16]},
-        materials={"air": {"density": 1.0, "viscosity": nu}, "water": {"density": 1000.0, "viscosity": nu}},
-        initial={"background": "water", "regions": []},
-        boundaries={"x_lo": {"type": "no_slip"}, "x_hi": {"type": "no_slip"},
-                    "y_lo": {"type": "open", "inflow_pressure": "static"},
-                    "y_hi": {"type": "open", "inflow_pressure": "static"}},
-        time={"end": 1.0, "dt_max": 0.005, "dt_init": 0.005})
+    case = _channel_case(OPEN_STATIC, nu=1.0, end=1.0)
     model, geom, s, comps = build(case)
     rng = np.random.default_rng(0)
     m = model.unknown_mask(geom)

@@ -610,10 +610,10 @@ class Model:
                 for t in range(nd):
                     if t == a:
                         continue
-                    per = self.psolve.periodic[t]
-                    signs = (None, None) if per else tuple(tangential_sign(kind) for kind in self.sides[t])
+                    signs = [tangential_sign(kind) for kind in self.sides[t]]  # None: periodic
                     dudt = st.diff(st.ghost_pad(ua, t, *signs), t) / g.dx[t]  # on the side's edges
-                    eta_n = st.avg(st.wrap_pad(eta_b, t) if per else st.edge_pad(eta_b, t), t)
+                    pad = st.wrap_pad if self.psolve.periodic[t] else st.edge_pad
+                    eta_n = st.avg(pad(eta_b, t), t)
                     area = jnp.asarray(_volume(g, (t, a))[lay]) / (0.5 * g.dx[a])
                     f[t] = f[t].at[lay].add((1.0 if k else -1.0) * eta_n * dudt * area)
         return tuple(f)
