@@ -397,7 +397,7 @@ def test_open_sides_carry_their_normal_velocity_along_the_side():
 OPEN_STATIC = {"type": "open", "inflow_pressure": "static"}
 
 
-def _channel_case(ends, mode="planar", nu=1e-2, end=2.0):
+def _open_channel_case(ends, mode="planar", nu=1e-2, end=2.0):
     """Water (``nu`` m^2/s) between no-slip walls 0.05 m apart (8 x 16 cells over 0.2 m; in
     ``mode`` "axisymmetric" a pipe of that radius), ``ends`` the kind of both ends, falling from
     rest for ``end`` s (viscous time L^2 / nu: 0.25 s at nu 1e-2)."""
@@ -413,8 +413,8 @@ def _channel_case(ends, mode="planar", nu=1e-2, end=2.0):
 
 
 def _falling_channel(ends, mode="planar"):
-    """``_channel_case`` run for 2 s: (downward velocity on the w faces, pressure)."""
-    model, geom, s, infos = simulate(_channel_case(ends, mode))
+    """``_open_channel_case`` run for 2 s: (downward velocity on the w faces, pressure)."""
+    model, geom, s, infos = simulate(_open_channel_case(ends, mode))
     return -np.asarray(s.u[1]), np.asarray(s.p)
 
 
@@ -448,7 +448,7 @@ def test_open_side_traction_keeps_a_viscous_outflow_stable():
     5 ms) open at both ends, started from a random divergence-free velocity of 0.1 m/s: it
     settles to the developed flow (0.2 % at the ends after 1 s, measured), not a growing mode;
     the lag relaxes slowly there (end pressure 31 Pa after one step, 11 Pa after 200)."""
-    case = _channel_case(OPEN_STATIC, nu=1.0, end=1.0)
+    case = _open_channel_case(OPEN_STATIC, nu=1.0, end=1.0)
     model, geom, s, comps = build(case)
     rng = np.random.default_rng(0)
     m = model.unknown_mask(geom)
