@@ -334,7 +334,9 @@ def test_slide_into_water_over_cut_cells_stays_bounded_and_leaves_no_air():
 
 @pytest.mark.parametrize("inflow_pressure", ["total", "static"])
 def test_column_draining_through_open_ends_reaches_torricelli_speed(inflow_pressure):
-    """Water in a free-slip tube (0.2 m tall) open at both ends falls from rest. With the
+    """Water in a free-slip tube (0.2 m tall) open at both ends falls from rest (the bottom's
+    atmosphere at p = 0, ``static_pressure = "zero"``: by default it is the background, water,
+    at rest, and the column would stay put). With the
     atmosphere's total pressure at the top (inflow) and its static pressure at the bottom
     (outflow) the plug obeys dw/dt = g - w^2 / (2 H): w = W tanh(g t / W), W = sqrt(2 g H)
     (Torricelli), 1.9809 m/s. With a static p = 0 on the inflow too nothing resists: free fall,
@@ -343,7 +345,8 @@ def test_column_draining_through_open_ends_reaches_torricelli_speed(inflow_press
         domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [0.05, 0.2], "cells": [4, 16]},
         initial={"background": "water", "regions": []},
         boundaries={"x_lo": {"type": "free_slip"}, "x_hi": {"type": "free_slip"},
-                    "y_lo": {"type": "open"}, "y_hi": {"type": "open", "inflow_pressure": inflow_pressure}},
+                    "y_lo": {"type": "open", "static_pressure": "zero"},
+                    "y_hi": {"type": "open", "inflow_pressure": inflow_pressure}},
         time={"end": 1.0, "dt_max": 0.005, "dt_init": 0.005})
     model, geom, s, infos = simulate(case)
     v = -np.asarray(s.u[1])
@@ -353,6 +356,35 @@ def test_column_draining_through_open_ends_reaches_torricelli_speed(inflow_press
         assert abs(v.mean() / (W * np.tanh(G * 1.0 / W)) - 1) < 1e-3, v.mean()
     else:
         assert abs(v.mean() - G * 1.0) < 1e-9, v.mean()
+
+
+@pytest.mark.parametrize("static_pressure", ["hydrostatic", "zero"])
+def test_air_at_rest_beside_an_open_side_stays_at_rest(static_pressure):
+    """Water at rest in a tank (0.5 m wide, 0.25 m deep) beside a solid block 0.3125 m high;
+    air above, the top and the right side above the block open. Beyond the side the atmosphere
+    is the background air at rest: its pressure rho_a g (H - z) on the side (0 on the top) keeps
+    everything at rest for 0.5 s, |u| < 1e-6 m/s (measured 0), p hydrostatic to 1e-8. With
+    p = 0 all along the side ("zero", the only behaviour until 2026-12-22) the air beside it is
+    out of balance by rho_a g (H - z), up to 1.8 Pa, and it runs: 1.75 m/s after 0.5 s."""
+    case = make_case(
+        initial={"background": "air", "regions": [{"component": "water", "shape": "box", "lo": [0.0, 0.0],
+                                                   "hi": [0.5, 0.25]}]},
+        solids=[{"shape": "box", "lo": [0.5, 0.0], "hi": [1.0, 0.3125]}],
+        boundaries={"y_hi": {"type": "open"}, "x_hi": {"type": "open", "static_pressure": static_pressure}},
+        time={"end": 0.5, "dt_max": 0.01, "dt_init": 0.01})
+    model, geom, s, infos = simulate(case)
+    umax = max(float(np.abs(np.asarray(x)).max()) for x in s.u)
+    print(f"open side, {static_pressure}: max|u| {umax:.3e} m/s after 0.5 s")
+    if static_pressure == "zero":
+        assert umax > 0.5
+        return
+    assert umax < 1e-6
+    z = model.grid.centers(1)[None, :]
+    H, level = model.grid.hi[1], 0.25  # on a face: the discrete hydrostatic state is the exact one
+    exact = np.where(z > level, 1.0 * G * (H - z), 1.0 * G * (H - level) + 1000.0 * G * (level - z))
+    fluid = np.asarray(geom.open_frac) > 0
+    err = np.abs(np.asarray(s.p) - exact)[fluid].max()
+    assert err < 1e-8 * exact.max(), err
 
 
 def test_open_sides_carry_their_normal_velocity_along_the_side():
@@ -394,7 +426,9 @@ def test_open_sides_carry_their_normal_velocity_along_the_side():
     assert abs(-shift / (k * U * 0.15) - 1) < 0.02
 
 
-OPEN_STATIC = {"type": "open", "inflow_pressure": "static"}
+# p = 0 at both ends: the water falls through the channel (the default atmosphere, the
+# background water at rest below, would hold it)
+OPEN_STATIC = {"type": "open", "inflow_pressure": "static", "static_pressure": "zero"}
 
 
 def _open_channel_case(ends, mode="planar", nu=1e-2, end=2.0):

@@ -63,6 +63,14 @@ def _open_total_pressure(case) -> tuple:
     return _side_pairs(case, lambda d, k, b: b is not None and b.type == "open" and b.inflow_pressure == "total")
 
 
+def _open_hydrostatic(case) -> tuple:
+    """Per axis (lo, hi): whether the atmosphere beyond that side is the background at rest,
+    hydrostatic (open sides with ``static_pressure = "hydrostatic"``, the default; other kinds:
+    False)."""
+    return _side_pairs(case, lambda d, k, b: b is not None and b.type == "open"
+                       and b.static_pressure == "hydrostatic")
+
+
 def _friction_walls(case) -> list:
     """(axis, 0/1 for lo/hi, side name, boundary) of the no-slip walls with Coulomb friction
     (mu_wall): the sides ``_sides`` calls "friction", and the walls ``Model`` gets as frictions."""
@@ -292,7 +300,7 @@ def build(case):
                    basal_pressure=case.physics.basal_pressure, edge_viscosity=case.physics.edge_viscosity,
                    lode_strain_rate=case.physics.lode_strain_rate,
                    wall_normal_stress=case.physics.wall_normal_stress,
-                   open_total_pressure=_open_total_pressure(case),
+                   open_total_pressure=_open_total_pressure(case), open_hydrostatic=_open_hydrostatic(case),
                    p_hydrostatic=hydrostatic_pore_pressure(case, grid), pressure_ref=_pressure_ref(case, grid))
     t = case.time
     num = Numerics(cfl=t.cfl, dt_max=t.dt_max, dt_init=t.dt_init, viscous_cfl=t.viscous_cfl,

@@ -489,6 +489,10 @@ class Open(_Model):
         "total", description='where fluid enters: "total" (the atmosphere\'s total pressure is 0, so the '
         'pressure at the side is -rho_0 w^2 / 2 for an inflow speed w; as OpenFOAM\'s totalPressure) '
         'or "static" (p = 0, which lets inflow jets grow)')
+    static_pressure: Literal["hydrostatic", "zero"] = Field(
+        "hydrostatic", description='the pressure beyond the side: "hydrostatic" (the background material at rest, '
+        'rho_0 g . (x - x_top), 0 at the domain\'s highest point, so 0 on an open top) or "zero" (p = 0 all '
+        'along the side: a jet or film leaving into an atmosphere whose weight is neglected)')
 
 
 class Axis(_Model):

@@ -121,6 +121,9 @@ class Physics:
     # per axis (lo, hi): open sides whose inflow sees the atmosphere's total pressure (see
     # Model.pressure_gradient); () = all of them
     open_total_pressure: tuple = ()
+    # per axis (lo, hi): open sides whose atmosphere is the background at rest, hydrostatic (see
+    # Model._atmosphere_pressure), the others p = 0 along the side; () = all of them
+    open_hydrostatic: tuple = ()
     # index of the cell where p = 0 in a domain without an open side (physics.pressure_reference);
     # None: the pressure solver's own level (zero mean over the open cells)
     pressure_ref: tuple | None = None
@@ -210,6 +213,7 @@ class Model:
         self.ncomp = len(physics.rho)
         self.psolve = PressureSolver(grid, sides, numerics.tol, numerics.max_iter,
                                      precond_dtype=numerics.preconditioner)
+        self.atmosphere = self._atmosphere_pressure()
         # the basal correction is for granular (pressure-dependent) materials: Newtonian-only runs
         # keep the harmonic wall edges and their program as it was
         granular = any(m is not None for m in physics.viscosity_models)
@@ -227,6 +231,37 @@ class Model:
         self._inlet_node_masks = tuple(
             tuple(np.asarray(st.avg(st.edge_pad(jnp.asarray(m), j), j)) for j in range(grid.ndim - 1))
             if i.tangential else () for i, m in zip(inlets, self._inlet_masks))
+
+    def _atmosphere_pressure(self):
+        """Per axis (lo, hi): the atmosphere's static pressure on an open side's faces (Pa), or
+        None where it is 0 everywhere (every side but an open one; an open top under vertical
+        gravity).
+
+        The atmosphere beyond the domain is the background material at rest, so its pressure is
+        hydrostatic, rho_0 g . (x - x_top), 0 at the domain's highest point (along the
+        non-periodic axes: a periodic atmosphere cannot carry a gradient along its period). With
+        p = 0 all along a vertical open side (now ``static_pressure = "zero"``), air at rest in a
+        box with an open top and an open side was out of balance by rho_0 g H and ran at 3 m/s
+        after 0.5 s (H = 0.5 m)."""
+        g, grav = self.grid, self.phys.gravity
+        rho0 = self.phys.rho[0]
+        top = [g.hi[e] if grav[e] < 0 else g.lo[e] for e in range(g.ndim)]
+        out = []
+        for d in range(g.ndim):
+            pair = []
+            for side, idx in ((0, 0), (1, -1)):
+                pb = None
+                hydro = not self.phys.open_hydrostatic or self.phys.open_hydrostatic[d][side]
+                if pressure_dirichlet(self.sides[d][side]) and hydro:
+                    x = [c[st.sl(g.ndim, d, idx)] for c in g.face_mesh(d)]
+                    val = sum(rho0 * grav[e] * (x[e] - top[e]) for e in range(g.ndim)
+                              if grav[e] != 0.0 and not self.psolve.periodic[e])
+                    val = np.broadcast_to(np.asarray(val, dtype=float), x[0].shape)
+                    if np.any(val != 0.0):
+                        pb = val
+                pair.append(pb)
+            out.append(tuple(pair))
+        return tuple(out)
 
     # --- static masks ------------------------------------------------------------------
     def boundary_face_mask(self, d: int) -> np.ndarray:
@@ -716,24 +751,28 @@ class Model:
 
     def pressure_gradient(self, p, u=None):
         """grad p on faces (Pa/m); 0 on walls. Beyond open sides p is the atmosphere's static
-        pressure 0 where u leaves, and with ``inflow_pressure = "total"`` (the default) its total
-        pressure 0 where u enters: p_b = -rho_0 w^2 / 2 with w the inflow speed of ``u`` and rho_0
-        the background density (inflow carries the background). A static 0 on inflow hands the
+        pressure p_a where u leaves (``_atmosphere_pressure``: hydrostatic, 0 on an open top), and
+        with ``inflow_pressure = "total"`` (the default) its total pressure p_a where u enters:
+        p_b = p_a - rho_0 w^2 / 2 with w the inflow speed of ``u`` and rho_0 the background
+        density (inflow carries the background). A static 0 on inflow hands the
         entering fluid its kinetic energy for free; an air jet into the open top of a sloshing
         tank then grew by 5-10 m/s in 0.1 s, to 8-18 m/s. Lagged: u is the step's start velocity,
         so the projection's increment keeps phi = 0 beyond the side (Torricelli outflow in
         ``tests/test_core_physics.py``)."""
         g = self.grid
         grad = list(face_gradient(g, self.sides, p))
-        if u is None:
-            return tuple(grad)
         for d in range(g.ndim):
             for side, idx in ((0, 0), (1, -1)):
-                if not (pressure_dirichlet(self.sides[d][side]) and self.open_total[d][side]):
+                if not pressure_dirichlet(self.sides[d][side]):
                     continue
                 sl = st.sl(g.ndim, d, idx)
-                w = jnp.maximum(u[d][sl] if side == 0 else -u[d][sl], 0.0)  # inflow speed
-                pb = -0.5 * self.phys.rho[0] * w * w
+                pb = self.atmosphere[d][side]
+                pb = 0.0 if pb is None else jnp.asarray(pb)
+                if u is not None and self.open_total[d][side]:
+                    w = jnp.maximum(u[d][sl] if side == 0 else -u[d][sl], 0.0)  # inflow speed
+                    pb = pb - 0.5 * self.phys.rho[0] * w * w
+                if isinstance(pb, float):
+                    continue
                 # the face gradient takes p_b - p_cell (hi) or p_cell - p_b (lo) over h / 2
                 grad[d] = grad[d].at[sl].add((2.0 / g.dx[d]) * (pb if side == 1 else -pb))
         return tuple(grad)
@@ -771,7 +810,17 @@ class Model:
         ug = []
         for d in range(g.ndim):
             m = np.asarray(self.boundary_face_mask(d))  # open sides' faces included
-            ug.append(self.phys.gravity[d] * jnp.asarray(m) * (geom.face_frac[d] > 0))
+            ugd = self.phys.gravity[d] * jnp.asarray(m) * (geom.face_frac[d] > 0)
+            for side, idx in ((0, 0), (1, -1)):
+                pb = self.atmosphere[d][side]
+                if pb is None:
+                    continue
+                # p = phi inside; the side's face gradient is grad phi + (2 / h) p_b (hi) or
+                # - (2 / h) p_b (lo), so grad phi / rho = g - that on the side's faces
+                sl = st.sl(g.ndim, d, idx)
+                corr = (2.0 / g.dx[d]) * jnp.asarray(pb) / rho_f[d][sl] * (geom.face_frac[d][sl] > 0)
+                ugd = ugd.at[sl].add(-corr if side == 1 else corr)
+            ug.append(ugd)
         if any(self.psolve.periodic):
             ug = [st.sync_faces(x, d) if self.psolve.periodic[d] else x for d, x in enumerate(ug)]
         T = face_conductance(g, self.sides, rho_f, geom.face_frac, 1.0)
