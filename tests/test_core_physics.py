@@ -387,6 +387,49 @@ def test_air_at_rest_beside_an_open_side_stays_at_rest(static_pressure):
     assert err < 1e-8 * exact.max(), err
 
 
+def test_viscous_slide_leaves_through_an_open_side_smoothly():
+    """A nu = 1 m^2/s block (1430 kg/m^3, 0.2 x 0.1 m) in air against an open side (64 x 24
+    cells over 0.5 x 0.2 m, convective CFL 0.5): the lagged side traction
+    (``Model.open_side_traction``) at its stiffest, the slide's viscosity 1e8 times the air's, at
+    nu dt / dx^2 of about 70. It drains over the side as a creeping flow: the surface falls
+    monotonically towards the side (no bulge), the volume leaves at a steady rate (0.4 s: the
+    second 0.2 s lose 0.91 of the first's rate, measured), the air stays nearly still (0.021 m/s
+    after 0.1 s). With p = 0 all along the side (``static_pressure = "zero"``, the only kind until
+    2026-12-22) the air ran through the side above the slide at 1.2-1.8 m/s, the surface rose to
+    a 6 mm bulge at the side and the outflow stalled (0.5 of the first rate)."""
+    case = make_case(
+        domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [0.5, 0.2], "cells": [64, 24]},
+        materials={"air": {"density": 1.0, "viscosity": {"model": "newtonian", "nu": 1.48e-5}},
+                   "slide": {"density": 1430.0, "viscosity": {"model": "newtonian", "nu": 1.0}}},
+        initial={"background": "air", "regions": [{"component": "slide", "shape": "box", "lo": [0.3, 0.0],
+                                                   "hi": [0.5, 0.1]}]},
+        boundaries={"x_lo": {"type": "free_slip"}, "y_hi": {"type": "open"}, "x_hi": {"type": "open"}},
+        time={"end": 0.4, "cfl": 0.5, "dt_max": 5e-3, "dt_init": 1e-4})
+    model, geom, s, _ = build(case)
+    step = jax.jit(model.step)
+    g = model.grid
+    V = g.cell_volume * g.full_volume_factor
+    t, vol, umax = [0.0], [float((np.asarray(s.alpha)[-1] * V).sum())], [0.0]
+    while float(s.t) < 0.4 * (1 - 1e-12):
+        s, _ = step(s, geom, jnp.asarray(0.4))
+        t.append(float(s.t))
+        vol.append(float((np.asarray(s.alpha)[-1] * V).sum()))
+        umax.append(max(float(np.abs(np.asarray(x)).max()) for x in s.u))
+    t, vol, umax = map(np.asarray, (t, vol, umax))
+    h = np.asarray(s.alpha)[-1].sum(axis=1) * g.dx[1]
+    at = lambda x: vol[np.searchsorted(t, x - 1e-9)]
+    ratio = (at(0.2) - at(0.4)) / (2.0 * (at(0.1) - at(0.2)))
+    visc = 1.0 * np.diff(t).mean() / g.dx[0] ** 2
+    print(f"slide over an open side: {len(t) - 1} steps, nu dt/dx^2 {visc:.0f}, max|u| {umax.max():.3f} "
+          f"(after 0.1 s {umax[t >= 0.1].max():.3f}) m/s, rate ratio {ratio:.3f}, "
+          f"h at the side {1e3 * h[-10:].round(4)} mm")
+    assert np.isfinite(umax).all() and umax.max() < 0.1
+    assert umax[t >= 0.1].max() < 0.05
+    assert np.all(np.diff(h[-10:]) <= 0.0)
+    assert at(0.4) < at(0.2) < at(0.1) < vol[0]
+    assert 0.8 < ratio < 1.1
+
+
 def test_open_sides_carry_their_normal_velocity_along_the_side():
     """w = A sin(k x), uniform in z, carried along x at U = 1 m/s through a channel periodic in x
     and open at top and bottom (static p = 0 on both, no gravity, nu 1e-10 m^2/s): divergence
