@@ -387,6 +387,53 @@ def test_air_at_rest_beside_an_open_side_stays_at_rest(static_pressure):
     assert err < 1e-8 * exact.max(), err
 
 
+def test_reservoir_empties_over_an_open_side_as_ritter_and_a_free_overfall():
+    """Water 0.1 m deep in a 1 m long flume (free-slip bed and back wall) whose end is open to
+    the air (128 x 20 cells over 1 x 0.15 m). The end is a free overfall: p is the atmosphere's
+    all along it. Shallow-water theory (Ritter) gives the discharge at the critical section,
+    q = 8/27 sqrt(g h0^3) = 0.02935 m^2/s, and the depth h = (2 c0 - xi/t)^2 / (9 g) upstream of
+    it (xi = x - L, c0 = sqrt(g h0)), until the rarefaction reaches the back wall (t = 1.01 s);
+    the brink at the end sits at 0.715 of the critical depth 4/9 h0 (Rouse 1936). Measured (and
+    at 256 x 40, the same to 0.1 %): q 1.050 / 1.034 / 1.023 / 1.018 of Ritter's over
+    [0.2, 0.4] / [0.4, 0.6] / [0.6, 0.8] / [0.8, 0.9] s, an excess falling as 1 / t (the
+    release's non-hydrostatic start); depth at t = 1 s +0.3 / +2.4 / +0.1 % at x = 0.25 / 0.5 /
+    0.75 m; brink -0.2 % off 0.715 y_c. With p = 0 along the side (``static_pressure = "zero"``,
+    the air's weight out of balance) the water's numbers are the same to 0.1 %, but the air
+    running through the side above it took the step count from 390 to 584."""
+    L, H, h0 = 1.0, 0.15, 0.1
+    case = make_case(
+        domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [L, H], "cells": [128, 20]},
+        initial={"background": "air", "regions": [{"component": "water", "shape": "box", "lo": [0.0, 0.0],
+                                                   "hi": [L, h0]}]},
+        boundaries={"x_lo": {"type": "free_slip"}, "y_lo": {"type": "free_slip"}, "y_hi": {"type": "open"},
+                    "x_hi": {"type": "open"}},
+        time={"end": 1.0, "cfl": 0.5, "dt_max": 5e-3, "dt_init": 1e-4})
+    model, geom, s, _ = build(case)
+    step = jax.jit(model.step)
+    g = model.grid
+    V = g.cell_volume * g.full_volume_factor
+    t, vol = [0.0], [float((np.asarray(s.alpha)[-1] * V).sum())]
+    while float(s.t) < 1.0 * (1 - 1e-12):
+        s, _ = step(s, geom, jnp.asarray(1.0))
+        t.append(float(s.t))
+        vol.append(float((np.asarray(s.alpha)[-1] * V).sum()))
+    t, vol = np.asarray(t), np.asarray(vol)
+    q_ritter = 8.0 / 27.0 * np.sqrt(G * h0 ** 3)
+    windows = ((0.2, 0.4), (0.4, 0.6), (0.6, 0.8), (0.8, 0.9))
+    q = [float(np.subtract(*np.interp(w, t, vol)) / (w[1] - w[0])) / q_ritter for w in windows]
+    h = np.asarray(s.alpha)[-1].sum(axis=1) * g.dx[1]
+    x = g.centers(0)
+    c0 = np.sqrt(G * h0)
+    ritter = lambda xx: (2 * c0 - (xx - L) / 1.0) ** 2 / (9 * G)
+    depth = [float(np.interp(xx, x, h) / ritter(xx) - 1) for xx in (0.25, 0.5, 0.75)]
+    brink = h[-1] / (0.715 * 4.0 / 9.0 * h0) - 1
+    print(f"overfall: q / Ritter {np.round(q, 4)}, depth at t = 1 s {np.round(depth, 4)}, brink {brink:+.4f}")
+    assert all(a > b for a, b in zip(q, q[1:])) and q[-1] > 1.0  # the excess decays
+    assert q[2] < 1.04
+    assert max(abs(e) for e in depth) < 0.03
+    assert abs(brink) < 0.03
+
+
 def test_viscous_slide_leaves_through_an_open_side_smoothly():
     """A nu = 1 m^2/s block (1430 kg/m^3, 0.2 x 0.1 m) in air against an open side (64 x 24
     cells over 0.5 x 0.2 m, convective CFL 0.5): the lagged side traction
