@@ -30,6 +30,7 @@ validate: $(STAMP)
 	$(BIN)/python validation/lid_cavity.py
 	$(BIN)/python validation/oblique_bagnold.py
 	$(BIN)/python validation/roll_waves.py
+	$(BIN)/python validation/overfall.py
 	$(BIN)/python validation/collapses.py
 
 bench: $(STAMP)
