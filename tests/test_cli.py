@@ -354,6 +354,14 @@ def test_any_wrong_value_on_any_key_is_one_line_or_accepted(example):
     assert not bad, "\n".join(bad)
 
 
+def test_check_shows_the_open_sides_pressure():
+    """The overfall's open end carries the air's weight, rho_a g (H - z) at its faces' centres
+    (1.435 Pa at z = 3.75 mm, H = 0.15 m); its open top and a "zero" side p = 0."""
+    check_shows("overfall.toml", [], "x_hi: p = 0.03679 ... 1.435 Pa (the background's hydrostatic pressure)")
+    check_shows("overfall.toml", [], "y_hi: p = 0 (the background's hydrostatic pressure)")
+    check_shows("dam_break.toml", ['boundaries.x_hi={type="open",static_pressure="zero"}'], "x_hi: p = 0 along it")
+
+
 def test_check_shows_moving_walls_and_inlets():
     check_shows("lid_driven_cavity.toml", [], "y_hi: [1.0, 0.0] m/s")
     inlet = "boundaries.x_lo={type='inlet', component='water', velocity=0.3, t_end=0.2, tangential_velocity=[-0.1]}"

@@ -16,7 +16,7 @@ import numpy as np
 
 from . import __version__
 from .grid.mac import Grid
-from .models.two_component import Geometry, Inlet, Model, Numerics, Physics, State, edge_mean
+from .models.two_component import Geometry, Inlet, Model, Numerics, Physics, State, atmosphere_pressure, edge_mean
 from .numerics.boundary import all_neumann, periodic_axes
 from .numerics.kinematics import cell_velocity, strain_rate_norm
 from .rheology.kinematics import strain_rate
@@ -365,7 +365,7 @@ def describe_case(case) -> dict[str, Any]:
         "multigrid_levels": nlev,
         "coarsest_grid": list(coarse),
     }
-    models = _materials(case, list(case.component_names))[2]
+    rho, _, models = _materials(case, list(case.component_names))
     granular = any(m is not None for m in models)
     out["edge_viscosity"] = f"{edge_mean(case.physics.edge_viscosity, granular)} ({case.physics.edge_viscosity})"
     n = case.time.viscosity_passes
@@ -388,6 +388,22 @@ def describe_case(case) -> dict[str, Any]:
     moving = [f"{side_name(d, k)}: {list(v)} m/s" for d, k, v in _moving_walls(case)]
     if moving:
         out["moving_walls"] = ", ".join(moving)
+    atm = atmosphere_pressure(grid, _sides(case), tuple(float(g) for g in case.gravity), rho[0],
+                              _open_hydrostatic(case))
+    opened = []
+    for d, k, name, b in _each_side(case):
+        if b is None or b.type != "open":
+            continue
+        pb = atm[d][k]
+        if b.static_pressure == "zero":
+            static = "p = 0 along it"
+        elif pb is None:
+            static = "p = 0 (the background's hydrostatic pressure)"
+        else:
+            static = f"p = {pb.min():.4g} ... {pb.max():.4g} Pa (the background's hydrostatic pressure)"
+        opened.append(f"{name}: {static}, inflow at {b.inflow_pressure} pressure")
+    if opened:
+        out["open_sides"] = "; ".join(opened)
     inlets = []
     for i in _inlets(case, list(case.component_names)):
         end = "end" if math.isinf(i.t_end) else f"{i.t_end:g} s"

@@ -200,6 +200,37 @@ def inlet_window(grid: Grid, inlet: Inlet) -> np.ndarray:
     return m
 
 
+def atmosphere_pressure(grid: Grid, sides: Sides, gravity, rho0: float, hydrostatic: tuple = ()):
+    """Per axis (lo, hi): the atmosphere's static pressure on an open side's faces (Pa, numpy
+    arrays of the side's face layer), or None where it is 0 everywhere (every side but an open
+    one; an open top under vertical gravity; ``static_pressure = "zero"``). ``hydrostatic``: per
+    axis (lo, hi) whether that side's atmosphere is hydrostatic; () = all of them.
+
+    The atmosphere beyond the domain is the background material (density rho0, kg/m^3) at rest,
+    so its pressure is hydrostatic, rho0 g . (x - x_top), 0 at the domain's highest point (along
+    the non-periodic axes: a periodic atmosphere cannot carry a gradient along its period). With
+    p = 0 all along a vertical open side (now ``static_pressure = "zero"``), air at rest in a box
+    with an open top and an open side was out of balance by rho0 g H and ran at 3 m/s after
+    0.5 s (H = 0.5 m)."""
+    periodic = periodic_axes(sides)
+    top = [grid.hi[e] if gravity[e] < 0 else grid.lo[e] for e in range(grid.ndim)]
+    out = []
+    for d in range(grid.ndim):
+        pair = []
+        for side, idx in ((0, 0), (1, -1)):
+            pb = None
+            if pressure_dirichlet(sides[d][side]) and (not hydrostatic or hydrostatic[d][side]):
+                x = [c[st.sl(grid.ndim, d, idx)] for c in grid.face_mesh(d)]
+                val = sum(rho0 * gravity[e] * (x[e] - top[e]) for e in range(grid.ndim)
+                          if gravity[e] != 0.0 and not periodic[e])
+                val = np.broadcast_to(np.asarray(val, dtype=float), x[0].shape)
+                if np.any(val != 0.0):
+                    pb = val
+            pair.append(pb)
+        out.append(tuple(pair))
+    return tuple(out)
+
+
 class Model:
     """Static set-up of a two-component run; ``step`` is a pure jittable function."""
 
@@ -233,35 +264,9 @@ class Model:
             if i.tangential else () for i, m in zip(inlets, self._inlet_masks))
 
     def _atmosphere_pressure(self):
-        """Per axis (lo, hi): the atmosphere's static pressure on an open side's faces (Pa), or
-        None where it is 0 everywhere (every side but an open one; an open top under vertical
-        gravity).
-
-        The atmosphere beyond the domain is the background material at rest, so its pressure is
-        hydrostatic, rho_0 g . (x - x_top), 0 at the domain's highest point (along the
-        non-periodic axes: a periodic atmosphere cannot carry a gradient along its period). With
-        p = 0 all along a vertical open side (now ``static_pressure = "zero"``), air at rest in a
-        box with an open top and an open side was out of balance by rho_0 g H and ran at 3 m/s
-        after 0.5 s (H = 0.5 m)."""
-        g, grav = self.grid, self.phys.gravity
-        rho0 = self.phys.rho[0]
-        top = [g.hi[e] if grav[e] < 0 else g.lo[e] for e in range(g.ndim)]
-        out = []
-        for d in range(g.ndim):
-            pair = []
-            for side, idx in ((0, 0), (1, -1)):
-                pb = None
-                hydro = not self.phys.open_hydrostatic or self.phys.open_hydrostatic[d][side]
-                if pressure_dirichlet(self.sides[d][side]) and hydro:
-                    x = [c[st.sl(g.ndim, d, idx)] for c in g.face_mesh(d)]
-                    val = sum(rho0 * grav[e] * (x[e] - top[e]) for e in range(g.ndim)
-                              if grav[e] != 0.0 and not self.psolve.periodic[e])
-                    val = np.broadcast_to(np.asarray(val, dtype=float), x[0].shape)
-                    if np.any(val != 0.0):
-                        pb = val
-                pair.append(pb)
-            out.append(tuple(pair))
-        return tuple(out)
+        """``atmosphere_pressure`` for this model's grid, sides, gravity and background."""
+        return atmosphere_pressure(self.grid, self.sides, self.phys.gravity, self.phys.rho[0],
+                                   self.phys.open_hydrostatic)
 
     # --- static masks ------------------------------------------------------------------
     def boundary_face_mask(self, d: int) -> np.ndarray:
