@@ -358,6 +358,26 @@ def test_column_draining_through_open_ends_reaches_torricelli_speed(inflow_press
         assert abs(v.mean() - G * 1.0) < 1e-9, v.mean()
 
 
+def test_atmosphere_pressure_is_the_backgrounds_weight():
+    """``atmosphere_pressure`` on its own: rho0 g . (x - x_top) on open sides' face centres, 0 at
+    the domain's highest point, nothing along periodic axes, None where it is 0 everywhere."""
+    from slidewave.grid.mac import Grid
+    from slidewave.models.two_component import atmosphere_pressure
+
+    grid = Grid((4, 5), (0.0, 0.0), (1.0, 0.5))
+    walls_open = (("no_slip", "open"), ("no_slip", "open"))
+    atm = atmosphere_pressure(grid, walls_open, (0.0, -10.0), 2.0)
+    assert atm[1] == (None, None) and atm[0][0] is None  # the open top is at the highest point
+    np.testing.assert_allclose(atm[0][1], 2.0 * 10.0 * (0.5 - grid.centers(1)), rtol=1e-15)
+    # "zero" on that side: none
+    assert atmosphere_pressure(grid, walls_open, (0.0, -10.0), 2.0, ((True, False), (True, True)))[0][1] is None
+    # tilted gravity: the top's pressure varies along it; periodic along x, it cannot
+    tilted = atmosphere_pressure(grid, walls_open, (3.0, -10.0), 2.0)
+    np.testing.assert_allclose(tilted[1][1], 2.0 * 3.0 * (grid.centers(0) - 0.0), rtol=1e-15)
+    periodic = atmosphere_pressure(grid, (("periodic", "periodic"), ("no_slip", "open")), (3.0, -10.0), 2.0)
+    assert periodic == ((None, None), (None, None))
+
+
 @pytest.mark.parametrize("static_pressure", ["hydrostatic", "zero"])
 def test_air_at_rest_beside_an_open_side_stays_at_rest(static_pressure):
     """Water at rest in a tank (0.5 m wide, 0.25 m deep) beside a solid block 0.3125 m high;
