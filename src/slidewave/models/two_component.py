@@ -122,7 +122,7 @@ class Physics:
     # Model.pressure_gradient); () = all of them
     open_total_pressure: tuple = ()
     # per axis (lo, hi): open sides whose atmosphere is the background at rest, hydrostatic (see
-    # Model._atmosphere_pressure), the others p = 0 along the side; () = all of them
+    # atmosphere_pressure), the others p = 0 along the side; () = all of them
     open_hydrostatic: tuple = ()
     # index of the cell where p = 0 in a domain without an open side (physics.pressure_reference);
     # None: the pressure solver's own level (zero mean over the open cells)
@@ -244,7 +244,9 @@ class Model:
         self.ncomp = len(physics.rho)
         self.psolve = PressureSolver(grid, sides, numerics.tol, numerics.max_iter,
                                      precond_dtype=numerics.preconditioner)
-        self.atmosphere = self._atmosphere_pressure()
+        # the static pressure beyond each open side (None: 0 there)
+        self.atmosphere = atmosphere_pressure(grid, sides, physics.gravity, physics.rho[0],
+                                              physics.open_hydrostatic)
         # the basal correction is for granular (pressure-dependent) materials: Newtonian-only runs
         # keep the harmonic wall edges and their program as it was
         granular = any(m is not None for m in physics.viscosity_models)
@@ -262,11 +264,6 @@ class Model:
         self._inlet_node_masks = tuple(
             tuple(np.asarray(st.avg(st.edge_pad(jnp.asarray(m), j), j)) for j in range(grid.ndim - 1))
             if i.tangential else () for i, m in zip(inlets, self._inlet_masks))
-
-    def _atmosphere_pressure(self):
-        """``atmosphere_pressure`` for this model's grid, sides, gravity and background."""
-        return atmosphere_pressure(self.grid, self.sides, self.phys.gravity, self.phys.rho[0],
-                                   self.phys.open_hydrostatic)
 
     # --- static masks ------------------------------------------------------------------
     def boundary_face_mask(self, d: int) -> np.ndarray:
@@ -756,7 +753,7 @@ class Model:
 
     def pressure_gradient(self, p, u=None):
         """grad p on faces (Pa/m); 0 on walls. Beyond open sides p is the atmosphere's static
-        pressure p_a where u leaves (``_atmosphere_pressure``: hydrostatic, 0 on an open top), and
+        pressure p_a where u leaves (``atmosphere_pressure``: hydrostatic, 0 on an open top), and
         with ``inflow_pressure = "total"`` (the default) its total pressure p_a where u enters:
         p_b = p_a - rho_0 w^2 / 2 with w the inflow speed of ``u`` and rho_0 the background
         density (inflow carries the background). A static 0 on inflow hands the
