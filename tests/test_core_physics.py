@@ -248,6 +248,63 @@ def test_taylor_green_decay_second_order():
     assert order > 1.8, (errs, order)
 
 
+def test_standing_wave_keeps_the_linear_period_and_amplitude():
+    """The first sloshing mode of a tank (1 m long, water 0.25 m deep, air 0.25 m above, free-slip
+    walls, open top), started from rest with the surface h + A cos(pi x / L), A = 5 mm (A k =
+    0.016, linear): its period is that of two-layer linear theory,
+    omega^2 = g k (rho_w - rho_a) / (rho_w coth(k h) + rho_a coth(k h_a)), T = 1.3990 s, and
+    its amplitude stays (water's viscous decay 2 nu k^2 = 2e-5 1/s is nothing over 4.5 s).
+    Measured (the mode-1 Fourier amplitude of the column depths, zero crossings): T +0.25 % at
+    32 x 16 and -0.20 % at 64 x 32; half-cycle peaks 1.000 ... 1.009 and 1.002 ... 1.012 of A.
+    Printed, not asserted: the spurious air current at the surface, 0.4 m/s within 0.1 s and up
+    to 1.2 m/s (the wave's own orbital speed A omega is 0.022 m/s). It starts in the first step
+    (5.3 m/s^2 on the face beside a cell holding a 0.008 sliver of water, whose weight the cell
+    pressure puts at its centre) and it sets the time step at 64 x 32 (597 steps for 450 at
+    dt_max); the water's motion is not visibly affected, but see README "Status"."""
+    L, H, h, A = 1.0, 0.5, 0.25, 0.005
+    xs = np.linspace(0.0, L, 201)
+    surface = [[float(x), float(h + A * np.cos(np.pi * x / L))] for x in xs[::-1]]
+    case = make_case(
+        initial={"background": "air",
+                 "regions": [{"component": "water", "shape": "polygon", "points": [[0.0, 0.0], [L, 0.0]] + surface}]},
+        boundaries={"x_lo": {"type": "free_slip"}, "x_hi": {"type": "free_slip"}, "y_lo": {"type": "free_slip"},
+                    "y_hi": {"type": "open"}},
+        time={"end": 4.5, "cfl": 0.5, "dt_max": 0.01, "dt_init": 0.01})
+    model, geom, s, _ = build(case)
+    step = jax.jit(model.step)
+    g = model.grid
+    cosk = np.cos(np.pi * g.centers(0) / L)
+    V = g.cell_volume * g.full_volume_factor
+    vol0 = float((np.asarray(s.alpha)[-1] * V).sum())
+
+    def mode1(s):
+        col = np.asarray(s.alpha)[-1].sum(axis=1) * g.dx[1]
+        return 2.0 * np.mean((col - col.mean()) * cosk)
+
+    t, eta, umax = [0.0], [mode1(s)], [0.0]
+    while float(s.t) < 4.5 * (1 - 1e-12):
+        s, _ = step(s, geom, jnp.asarray(4.5))
+        t.append(float(s.t))
+        eta.append(mode1(s))
+        umax.append(max(float(np.abs(np.asarray(x)).max()) for x in s.u))
+    t, eta = np.asarray(t), np.asarray(eta)
+    k = np.pi / L
+    omega = np.sqrt(G * k * (1000.0 - 1.0) / (1000.0 / np.tanh(k * h) + 1.0 / np.tanh(k * (H - h))))
+    zc = np.array([t[i] - eta[i] * (t[i + 1] - t[i]) / (eta[i + 1] - eta[i])
+                   for i in range(len(t) - 1) if eta[i] * eta[i + 1] < 0])
+    period = 2.0 * np.mean(np.diff(zc))
+    peaks = np.array([np.abs(eta[(t > a) & (t < b)]).max() for a, b in zip(zc[:-1], zc[1:])]) / eta[0]
+    vol = float((np.asarray(s.alpha)[-1] * V).sum())
+    print(f"standing wave: T {period:.4f} s against {2 * np.pi / omega:.4f} ({period * omega / (2 * np.pi) - 1:+.4f}), "
+          f"{len(zc)} crossings, half-cycle peaks / A {np.round(peaks, 4)}, spurious air current up to "
+          f"{max(umax):.2f} m/s (wave A omega {A * omega:.3f})")
+    assert abs(eta[0] / A - 1) < 0.01  # the polygon's surface, area-exact in the cells
+    assert len(zc) >= 6
+    assert abs(period * omega / (2 * np.pi) - 1) < 0.005
+    assert peaks.min() > 0.99 and peaks.max() < 1.02
+    assert abs(vol / vol0 - 1) < 1e-12
+
+
 def test_water_at_rest_over_a_30_degree_ramp_cut_cells():
     """Embedded 30 degree ramp (cut cells, no staircase): still water stays still."""
     ramp = [[0.0, 0.0], [0.8, 0.0], [0.8, 0.8 * np.tan(np.radians(30.0))]]
