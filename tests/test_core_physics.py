@@ -48,6 +48,23 @@ def test_water_air_at_rest_stays_at_rest(level):
         assert np.abs(np.asarray(s.p) - exact[None, :]).max() / exact.max() < 1e-8
 
 
+def test_layered_gravity_density_makes_the_rest_state_exact_inside_a_cell_row():
+    """With ``physics.gravity_density = "layered"`` a surface inside a cell row (level 0.2 m,
+    0.4 of a row) is at rest with the exact continuous hydrostatic pressure at the cell centres,
+    not the discrete one of cells whose mass is spread over them: measured 1e-15 relative after
+    1 s, |u| = 0 (the momentum default is exact only against its own discrete state)."""
+    case = make_case(
+        initial={"background": "air", "regions": [{"component": "water", "shape": "below", "level": 0.2}]},
+        boundaries={"y_hi": {"type": "open"}}, physics={"gravity_density": "layered"},
+        time={"end": 1.0, "dt_max": 0.02, "dt_init": 0.02})
+    model, geom, s, infos = simulate(case)
+    assert max(float(np.abs(np.asarray(x)).max()) for x in s.u) < 1e-12
+    z = model.grid.centers(1)
+    H = model.grid.hi[1]
+    exact = np.where(z > 0.2, 1.0 * G * (H - z), 1.0 * G * (H - 0.2) + 1000.0 * G * (0.2 - z))
+    assert np.abs(np.asarray(s.p) - exact[None, :]).max() / exact.max() < 1e-12
+
+
 def test_a_jitted_step_compiles_once():
     """The initial state carries the types the step returns (t and dt were weakly typed Python
     scalars): a jitted step compiled a second program after its first call, in every script and
@@ -248,7 +265,8 @@ def test_taylor_green_decay_second_order():
     assert order > 1.8, (errs, order)
 
 
-def test_standing_wave_keeps_the_linear_period_and_amplitude():
+@pytest.mark.parametrize("gravity_density", ["momentum", "layered"])
+def test_standing_wave_keeps_the_linear_period_and_amplitude(gravity_density):
     """The first sloshing mode of a tank (1 m long, water 0.25 m deep, air 0.25 m above, free-slip
     walls, open top), started from rest with the surface h + A cos(pi x / L), A = 5 mm (A k =
     0.016, linear): its period is that of two-layer linear theory,
@@ -256,11 +274,14 @@ def test_standing_wave_keeps_the_linear_period_and_amplitude():
     its amplitude stays (water's viscous decay 2 nu k^2 = 2e-5 1/s is nothing over 4.5 s).
     Measured (the mode-1 Fourier amplitude of the column depths, zero crossings): T +0.25 % at
     32 x 16 and -0.20 % at 64 x 32; half-cycle peaks 1.000 ... 1.009 and 1.002 ... 1.012 of A.
-    Printed, not asserted: the spurious air current at the surface, 0.4 m/s within 0.1 s and up
-    to 1.2 m/s (the wave's own orbital speed A omega is 0.022 m/s). It starts in the first step
-    (5.3 m/s^2 on the face beside a cell holding a 0.008 sliver of water, whose weight the cell
-    pressure puts at its centre) and it sets the time step at 64 x 32 (597 steps for 450 at
-    dt_max); the water's motion is not visibly affected, but see README "Status"."""
+    With the default ``physics.gravity_density = "momentum"`` the air at the surface runs at
+    0.4 m/s within 0.1 s and up to 1.2 m/s (the wave's own orbital speed A omega is 0.022 m/s):
+    printed, not asserted. It starts in the first step (5.3 m/s^2 on the face beside a cell
+    holding a 0.008 sliver of water, whose weight the cell pressure puts at its centre) and sets
+    the time step at 64 x 32 (597 steps for 450 at dt_max). With "layered" (each cell's contents
+    stacked by density along g for the faces' weight) the air stays at 0.045 m/s (64 x 32:
+    0.063), the period is +0.10 % (32 x 16) and -0.002 % (64 x 32) and the peaks 0.998 ... 1.000
+    of A (the momentum default's grow to 1.009)."""
     L, H, h, A = 1.0, 0.5, 0.25, 0.005
     xs = np.linspace(0.0, L, 201)
     surface = [[float(x), float(h + A * np.cos(np.pi * x / L))] for x in xs[::-1]]
@@ -269,6 +290,7 @@ def test_standing_wave_keeps_the_linear_period_and_amplitude():
                  "regions": [{"component": "water", "shape": "polygon", "points": [[0.0, 0.0], [L, 0.0]] + surface}]},
         boundaries={"x_lo": {"type": "free_slip"}, "x_hi": {"type": "free_slip"}, "y_lo": {"type": "free_slip"},
                     "y_hi": {"type": "open"}},
+        physics={"gravity_density": gravity_density},
         time={"end": 4.5, "cfl": 0.5, "dt_max": 0.01, "dt_init": 0.01})
     model, geom, s, _ = build(case)
     step = jax.jit(model.step)
@@ -295,7 +317,7 @@ def test_standing_wave_keeps_the_linear_period_and_amplitude():
     period = 2.0 * np.mean(np.diff(zc))
     peaks = np.array([np.abs(eta[(t > a) & (t < b)]).max() for a, b in zip(zc[:-1], zc[1:])]) / eta[0]
     vol = float((np.asarray(s.alpha)[-1] * V).sum())
-    print(f"standing wave: T {period:.4f} s against {2 * np.pi / omega:.4f} ({period * omega / (2 * np.pi) - 1:+.4f}), "
+    print(f"standing wave, {gravity_density}: T {period:.4f} s against {2 * np.pi / omega:.4f} ({period * omega / (2 * np.pi) - 1:+.4f}), "
           f"{len(zc)} crossings, half-cycle peaks / A {np.round(peaks, 4)}, spurious air current up to "
           f"{max(umax):.2f} m/s (wave A omega {A * omega:.3f})")
     assert abs(eta[0] / A - 1) < 0.01  # the polygon's surface, area-exact in the cells
@@ -303,6 +325,9 @@ def test_standing_wave_keeps_the_linear_period_and_amplitude():
     assert abs(period * omega / (2 * np.pi) - 1) < 0.005
     assert peaks.min() > 0.99 and peaks.max() < 1.02
     assert abs(vol / vol0 - 1) < 1e-12
+    if gravity_density == "layered":
+        assert abs(period * omega / (2 * np.pi) - 1) < 0.002
+        assert max(umax) < 0.1  # the air moves with the wave, not 50 times faster
 
 
 def test_water_at_rest_over_a_30_degree_ramp_cut_cells():

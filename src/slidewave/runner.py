@@ -298,7 +298,7 @@ def build(case):
     phys = Physics(rho=rho, mu=mu, gravity=tuple(float(g) for g in case.gravity), viscosity_models=models,
                    effective_pressure=case.physics.effective_pressure,
                    basal_pressure=case.physics.basal_pressure, edge_viscosity=case.physics.edge_viscosity,
-                   lode_strain_rate=case.physics.lode_strain_rate,
+                   lode_strain_rate=case.physics.lode_strain_rate, gravity_density=case.physics.gravity_density,
                    wall_normal_stress=case.physics.wall_normal_stress,
                    open_total_pressure=_open_total_pressure(case), open_hydrostatic=_open_hydrostatic(case),
                    p_hydrostatic=hydrostatic_pore_pressure(case, grid), pressure_ref=_pressure_ref(case, grid))

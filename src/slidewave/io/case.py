@@ -581,6 +581,16 @@ class Physics(_Model):
                                 'gradients (||D|| and the pressure stay the cell\'s); "cell" (before 2026-12-17) takes '
                                 'each cell\'s own MAC strain rate, whose normal components come from its own faces '
                                 'alone, which let slip lines one cell wide grow along the grid diagonal')
+    gravity_density: Literal["momentum", "layered"] = Field(
+        "momentum", description='"momentum" (default) or "layered": the density gravity acts on at a face. '
+                                '"momentum" takes the face\'s own (advected) density, which treats each cell\'s '
+                                'mass as spread over the cell, so a cell holding a sliver of water at its bottom '
+                                'puts that water\'s weight at its centre and its pressure stands above the air\'s '
+                                'beside it: at a sloping surface that drives spurious air currents (0.4-1.2 m/s '
+                                'above a 5 mm standing wave). "layered" stacks each cell\'s components by density '
+                                'along gravity and weighs each face\'s control volume (the halves of its two cells) '
+                                'with that stacking; gravity along one axis only. Experimental: not validated on '
+                                'the granular cases')
     wall_normal_stress: Literal["traction", "pressure"] = Field(
         "traction", description='"traction" (default) or "pressure": the normal stress that Coulomb friction walls '
                                 '(mu_wall, wall_law "coulomb") multiply by mu_wall. "traction" takes the normal '
@@ -910,6 +920,9 @@ class Case(_Model):
         if self.physics.gravity is None or len(self.physics.gravity) != n:
             got = None if self.physics.gravity is None else list(self.physics.gravity)
             raise _invalid(f"needs {n} entries", got, f"{n} numbers (m/s2)", "physics.gravity")
+        if ph.gravity_density == "layered" and sum(g != 0.0 for g in self.physics.gravity) != 1:
+            raise _invalid("the layered stacking needs gravity along one axis", list(self.physics.gravity),
+                           "one non-zero component", "physics.gravity_density")
 
         seen: dict[str, int] = {}
         axes = self.axis_names

@@ -118,6 +118,7 @@ class Physics:
     edge_viscosity: str = "auto"  # shear-edge mean: "harmonic", "arithmetic", "layered", "auto" (layered if granular)
     lode_strain_rate: str = "filtered"  # "filtered" or "cell": the D whose Lode angle MC / MN take (filtered_121)
     wall_normal_stress: str = "traction"  # Coulomb friction walls: "traction" (p - 2 eta D_nn) or "pressure" (p)
+    gravity_density: str = "momentum"  # "momentum" or "layered" (Model.gravity_density)
     # per axis (lo, hi): open sides whose inflow sees the atmosphere's total pressure (see
     # Model.pressure_gradient); () = all of them
     open_total_pressure: tuple = ()
@@ -297,6 +298,44 @@ class Model:
     def density(self, alpha):
         rho = jnp.asarray(self.phys.rho)
         return rho[0] + jnp.tensordot(rho[1:] - rho[0], alpha, axes=1)
+
+    def gravity_density(self, alpha, rho_face):
+        """Per axis, the face density (kg/m^3) that gravity acts on: ``rho_face`` (the faces'
+        momentum density), or with ``physics.gravity_density = "layered"`` on the faces normal
+        to gravity the mass of each face's control volume (the halves of its two cells next to
+        it) with every cell's components stacked by density along g, lightest against it.
+
+        The momentum density spreads a cell's mass over the cell, so a sliver of water at a
+        cell's bottom weighs at the cell's centre; its pressure then stands above the air's
+        next to it at a sloping surface (0.4 Pa beside a 0.008 sliver, 64 x 32) and drives the
+        air sideways. The stacking is exact for a surface inside a cell row, and the column's
+        total weight is the same either way (each cell's two halves hold its mass)."""
+        if self.phys.gravity_density != "layered":
+            return rho_face
+        g = self.grid
+        e = next(d for d, gd in enumerate(self.phys.gravity) if gd != 0.0)
+        frac = jnp.clip(self.full_fractions(alpha), 0.0, 1.0)
+        rho = np.asarray(self.phys.rho, dtype=float)
+        # the half against g holds the lightest half of the cell's contents
+        filled, up = 0.0, 0.0
+        for c in np.argsort(rho, kind="stable"):
+            nxt = filled + frac[c]
+            up = up + rho[c] * (jnp.minimum(nxt, 0.5) - jnp.minimum(filled, 0.5))
+            filled = nxt
+        rho_up = 2.0 * up
+        rho_cell = jnp.tensordot(jnp.asarray(rho), frac, axes=1)
+        rho_down = 2.0 * rho_cell - rho_up
+        # the halves toward each face: g along -e puts the light half on the high-index side
+        hi, lo = (rho_up, rho_down) if self.phys.gravity[e] < 0 else (rho_down, rho_up)
+        n = g.shape[e]
+        inner = 0.5 * (hi[st.sl(g.ndim, e, slice(0, n - 1))] + lo[st.sl(g.ndim, e, slice(1, n))])
+        if self.psolve.periodic[e]:
+            seam = 0.5 * (hi[st.sl(g.ndim, e, slice(n - 1, n))] + lo[st.sl(g.ndim, e, slice(0, 1))])
+            first, last = seam, seam
+        else:
+            first, last = lo[st.sl(g.ndim, e, slice(0, 1))], hi[st.sl(g.ndim, e, slice(n - 1, n))]
+        layered = jnp.concatenate([first, inner, last], axis=e)
+        return tuple(layered if d == e else r for d, r in enumerate(rho_face))
 
     def velocity_gradient(self, u, geom: Geometry | None = None, wall=None):
         """(*shape, 3, 3) velocity gradient at cells (1/s, ``numerics.kinematics``): with
@@ -579,8 +618,9 @@ class Model:
         if geom.has_solids:  # cut cells: the momentum of a face lives in its open volume
             vol_frac = tuple(st.face_mean(geom.open_frac, d, self.psolve.periodic[d]) for d in range(g.ndim))
             vol = tuple(v * f for v, f in zip(vol, vol_frac))
+        rho_g = self.gravity_density(alpha, rho_face)
         rhs = tuple(rho_face[d] * vol[d] * u_star[d] / dt
-                    + vol[d] * (rho_face[d] * phys.gravity[d] - gradp[d]) for d in range(g.ndim))
+                    + vol[d] * (rho_g[d] * phys.gravity[d] - gradp[d]) for d in range(g.ndim))
         if not all_neumann(self.sides):  # an open side
             rhs = tuple(r + f for r, f in zip(rhs, self.open_side_traction(u_rheo, eta)))
         # absolute floor: the residual is measured against the momentum and weight it balances,
@@ -809,10 +849,13 @@ class Model:
         """
         g = self.grid
         rho_f = face_density(self.density(s.alpha), self.psolve.periodic)
+        rho_g = self.gravity_density(s.alpha, rho_f)
         ug = []
         for d in range(g.ndim):
             m = np.asarray(self.boundary_face_mask(d))  # open sides' faces included
             ugd = self.phys.gravity[d] * jnp.asarray(m) * (geom.face_frac[d] > 0)
+            if rho_g is not rho_f:  # "layered": grad p / rho_f = g rho_g / rho_f at rest
+                ugd = ugd * (rho_g[d] / rho_f[d])
             for side, idx in ((0, 0), (1, -1)):
                 pb = self.atmosphere[d][side]
                 if pb is None:
