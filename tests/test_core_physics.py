@@ -540,12 +540,16 @@ def test_viscous_slide_leaves_through_an_open_side_smoothly():
     """A nu = 1 m^2/s block (1430 kg/m^3, 0.2 x 0.1 m) in air against an open side (64 x 24
     cells over 0.5 x 0.2 m, convective CFL 0.5): the lagged side traction
     (``Model.open_side_traction``) at its stiffest, the slide's viscosity 1e8 times the air's, at
-    nu dt / dx^2 of about 70. It drains over the side as a creeping flow: the surface falls
-    monotonically towards the side (no bulge), the volume leaves at a steady rate (0.4 s: the
-    second 0.2 s lose 0.91 of the first's rate, measured), the air stays nearly still (0.021 m/s
-    after 0.1 s). With p = 0 all along the side (``static_pressure = "zero"``, the only kind until
-    2026-12-22) the air ran through the side above the slide at 1.2-1.8 m/s, the surface rose to
-    a 6 mm bulge at the side and the outflow stalled (0.5 of the first rate)."""
+    nu dt / dx^2 of about 75, for 0.9 s. It drains over the side as a creeping flow: the surface falls
+    monotonically towards the side (no bulge), the volume leaves at a steady rate (0.2-0.4 s at
+    0.958 of the rate over 0.1-0.2 s, measured), the air stays nearly still (max |u| 0.023 m/s).
+    With p = 0 all along the side (``static_pressure = "zero"``, the only kind until 2026-12-22;
+    measured with the arithmetic traction below) the air ran through the side above the slide at 1.2-1.8 m/s, the surface rose to
+    a 6 mm bulge at the side and the outflow stalled (0.5 of the first rate). The traction takes
+    the harmonic mean of the two cells' viscosity along the side: with the arithmetic one (until
+    2026-12-22) this run blew up at 0.85 s (|u| 10.8 m/s at the slide's surface by the side).
+    Beyond about 1 s the air at the block's slumping back face runs at 0.1-0.7 m/s, with and
+    without the traction and with either gravity density: not this test's subject."""
     case = make_case(
         domain={"mode": "planar", "lo": [0.0, 0.0], "hi": [0.5, 0.2], "cells": [64, 24]},
         materials={"air": {"density": 1.0, "viscosity": {"model": "newtonian", "nu": 1.48e-5}},
@@ -553,14 +557,14 @@ def test_viscous_slide_leaves_through_an_open_side_smoothly():
         initial={"background": "air", "regions": [{"component": "slide", "shape": "box", "lo": [0.3, 0.0],
                                                    "hi": [0.5, 0.1]}]},
         boundaries={"x_lo": {"type": "free_slip"}, "y_hi": {"type": "open"}, "x_hi": {"type": "open"}},
-        time={"end": 0.4, "cfl": 0.5, "dt_max": 5e-3, "dt_init": 1e-4})
+        time={"end": 0.9, "cfl": 0.5, "dt_max": 5e-3, "dt_init": 1e-4})
     model, geom, s, _ = build(case)
     step = jax.jit(model.step)
     g = model.grid
     V = g.cell_volume * g.full_volume_factor
     t, vol, umax = [0.0], [float((np.asarray(s.alpha)[-1] * V).sum())], [0.0]
-    while float(s.t) < 0.4 * (1 - 1e-12):
-        s, _ = step(s, geom, jnp.asarray(0.4))
+    while float(s.t) < 0.9 * (1 - 1e-12):
+        s, _ = step(s, geom, jnp.asarray(0.9))
         t.append(float(s.t))
         vol.append(float((np.asarray(s.alpha)[-1] * V).sum()))
         umax.append(max(float(np.abs(np.asarray(x)).max()) for x in s.u))

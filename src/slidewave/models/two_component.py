@@ -690,7 +690,14 @@ class Model:
                     signs = [tangential_sign(kind) for kind in self.sides[t]]  # None: periodic
                     dudt = st.diff(st.ghost_pad(ua, t, *signs), t) / g.dx[t]  # on the side's edges
                     pad = st.wrap_pad if self.psolve.periodic[t] else st.edge_pad
-                    eta_n = st.avg(pad(eta_b, t), t)
+                    # harmonic mean of the two cells along the side: at a slide's surface the
+                    # arithmetic one put half the slide's viscosity on the air's faces there, an
+                    # explicit term far past its stability limit (a nu = 1 slide against an open
+                    # side at nu dt / dx^2 ~ 80 blew up at 0.85 s)
+                    e_pad = pad(eta_b, t)
+                    e_lo = e_pad[st.sl(nd, t, slice(0, -1))]
+                    e_hi = e_pad[st.sl(nd, t, slice(1, None))]
+                    eta_n = 2.0 * e_lo * e_hi / jnp.maximum(e_lo + e_hi, 1e-300)
                     area = jnp.asarray(_volume(g, (t, a))[lay]) / (0.5 * g.dx[a])
                     f[t] = f[t].at[lay].add((1.0 if k else -1.0) * eta_n * dudt * area)
         return tuple(f)
