@@ -27,7 +27,7 @@ from ..rheology.kinematics import strain_rate
 from ..numerics.momentum import advect_momentum, face_density
 from ..numerics.pressure import (PressureSolver, divergence, face_conductance, face_gradient, flux_scale,
                                  gradient_update)
-from ..numerics.viscous import ViscousSolver, _volume
+from ..numerics.viscous import ViscousSolver, _series, _volume
 from ..numerics import vof_periodic
 
 
@@ -697,7 +697,7 @@ class Model:
                     e_pad = pad(eta_b, t)
                     e_lo = e_pad[st.sl(nd, t, slice(0, -1))]
                     e_hi = e_pad[st.sl(nd, t, slice(1, None))]
-                    eta_n = 2.0 * e_lo * e_hi / jnp.maximum(e_lo + e_hi, 1e-300)
+                    eta_n = _series(e_lo, e_hi)
                     area = jnp.asarray(_volume(g, (t, a))[lay]) / (0.5 * g.dx[a])
                     f[t] = f[t].at[lay].add((1.0 if k else -1.0) * eta_n * dudt * area)
         return tuple(f)
