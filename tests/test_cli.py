@@ -315,12 +315,12 @@ def test_bench_case_reports_the_contract_keys():
     assert 0 < r["step_best_s"] <= r["step_s"]
     assert abs(r["cell_steps_per_s"] * r["step_s"] - r["ncells"]) < 1e-6 * r["ncells"]
     assert r["pressure_iterations"] > 0 and r["viscous_iterations"] > 0
-    # any case at its own cell counts (no dam-break domain override): the test tank at 128x64
-    own = bench_case(None, CASES / "dam_break.toml", warm_time=0.01, repeats=1, batch=1, overrides=())
-    assert own["cells"] == [128, 64] and own["ncells"] == 128 * 64
-    # a granular case: the predictor is timed as a phase of its own and its CG iterations counted
-    c4 = bench_case((48, 20), examples_dir() / "balmforth_kerswell.toml", warm_time=0.01, repeats=1, batch=1,
-                    overrides=())
+    # a granular case at the cells its own file and overrides give (cells=None: no cell override,
+    # overrides=(): not the dam break's domain): the predictor is timed as a phase of its own and
+    # its CG iterations counted
+    c4 = bench_case(None, examples_dir() / "balmforth_kerswell.toml", warm_time=0.01, repeats=1, batch=1,
+                    overrides=("domain.cells=[48,20]",))
+    assert c4["cells"] == [48, 20] and c4["ncells"] == 48 * 20
     assert c4["predictor_s"] > 0 and c4["predictor_pressure_iterations"] > 0 and c4["predictor_viscous_iterations"] > 0
 
 

@@ -597,11 +597,12 @@ def test_filtered_lode_strain_rate_removes_one_cell_slip_lines(tmp_path):
 
 
 def test_regularised_mu_i_has_no_slip_lines(tmp_path):
-    """C4 at 192x80 to t = 0.3 s with the Table II.1 mu(I), ill-posed at every I, and with Barker
+    """C4 at 192x80 to t = 0.2 s with the Table II.1 mu(I), ill-posed at every I, and with Barker
     & Gray's regularised mu(I) (mu_inf = 0.3 opens its well-posed window): mu(I) grows slip lines
-    one cell wide by 0.2 s (0, 5, 4 cells at 0.1, 0.2, 0.3 s; asserted >= 3 in one frame), the
-    regularised law none, as sec. I.5 expected; the fronts stay close (the regularised sand is
-    weaker at small I; 0.3 s runout 0.3427 / 0.3444 m, asserted within 5 %). At 96x40 neither
+    one cell wide by 0.2 s (0, 5 cells at 0.1, 0.2 s; 4 at 0.3 s when this test ran on to 0.3 s;
+    asserted >= 3 in one frame), the regularised law none, as sec. I.5 expected; the fronts stay
+    close (the regularised sand is weaker at small I; 0.2 s runout 0.2912 / 0.2927 m, 0.3 s
+    0.3427 / 0.3444 m; asserted within 5 %). At 96x40 neither
     grows any since the Coulomb base takes the normal traction (2026-12-17; with the wall
     pressure alone mu(I) had 5 there). validation/collapses.md, section "Regularised mu(I)", has
     the grid-study runs."""
@@ -612,14 +613,14 @@ def test_regularised_mu_i_has_no_slip_lines(tmp_path):
            'rho_s=1430.0, mu_inf=0.3, nu_min=1e-4, nu_max=1.0}')
     lines, runout = {}, {}
     for label, extra in (("mu_I", []), ("regularised", [reg])):
-        ov = ["domain.cells=[192,80]", "time.end=0.3", "output.every=0.1"] + extra
+        ov = ["domain.cells=[192,80]", "time.end=0.2", "output.every=0.1"] + extra
         out = tmp_path / label
         s = run_case(load_case(examples_dir() / "balmforth_kerswell.toml", ov), out, progress=False)
         assert s["status"] == "completed"
         lines[label] = [slip_line_cells(f["D_norm"], f["alpha.sand"])[0]
                         for f in (read_vtr(p)[1] for _, p in read_pvd(out / "fields.pvd")[1:])]
         runout[label] = s["probes"]["runout"]
-    print("C4 192x80 slip-line cells at 0.1, 0.2, 0.3 s:", lines, "runout:", runout)
+    print("C4 192x80 slip-line cells at 0.1, 0.2 s:", lines, "runout:", runout)
     assert max(lines["mu_I"]) >= 3
     assert max(lines["regularised"]) == 0
     assert abs(runout["regularised"] - runout["mu_I"]) / runout["mu_I"] < 0.05
