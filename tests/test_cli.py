@@ -315,9 +315,9 @@ def test_bench_case_reports_the_contract_keys():
     assert 0 < r["step_best_s"] <= r["step_s"]
     assert abs(r["cell_steps_per_s"] * r["step_s"] - r["ncells"]) < 1e-6 * r["ncells"]
     assert r["pressure_iterations"] > 0 and r["viscous_iterations"] > 0
-    # a granular case at the cells its own file and overrides give (cells=None: no cell override,
-    # overrides=(): not the dam break's domain): the predictor is timed as a phase of its own and
-    # its CG iterations counted
+    # a granular case at the cells its own file and overrides give (cells=None adds no cell
+    # override; the overrides given replace the dam break's domain): the predictor is timed as a
+    # phase of its own and its CG iterations counted
     c4 = bench_case(None, examples_dir() / "balmforth_kerswell.toml", warm_time=0.01, repeats=1, batch=1,
                     overrides=("domain.cells=[48,20]",))
     assert c4["cells"] == [48, 20] and c4["ncells"] == 48 * 20
