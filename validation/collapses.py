@@ -294,6 +294,12 @@ def _old_edge_mean(toml_text: str, recorded: str | None) -> str:
     return "harmonic"  # before the field existed (such runs fail the text match anyway)
 
 
+def _gravity_line(toml_text: str) -> str:
+    """physics.gravity_density "auto" written as what it resolves to in the granular cases here
+    ("momentum", ``gravity_density_mode``), the value every run before the "auto" default had."""
+    return toml_text.replace('gravity_density = "auto"\n', 'gravity_density = "momentum"\n')
+
+
 def same_case(path, case, edge_recorded: str | None = None) -> bool:
     """Whether the run folder's case.toml is ``case`` as written by this code, comparing the
     shear-edge mean by what it resolved to (``edge_recorded``: the run's summary.json value,
@@ -305,8 +311,8 @@ def same_case(path, case, edge_recorded: str | None = None) -> bool:
     if not path.exists():
         return False
     old, new = path.read_text(), case.to_toml()
-    old = _edge_line(old, _old_edge_mean(old, edge_recorded))
-    new = _edge_line(new, edge_mean(case.physics.edge_viscosity, granular=True))
+    old = _gravity_line(_edge_line(old, _old_edge_mean(old, edge_recorded)))
+    new = _gravity_line(_edge_line(new, edge_mean(case.physics.edge_viscosity, granular=True)))
     if old == new:
         return True
     old_lines = old.splitlines(keepends=True)
@@ -616,6 +622,65 @@ def ring_fine_check(h0):
         parts.append(f"{fine[0]}x{fine[1]}: " + ", ".join(f"{c} {pct(a)} (>= 1.5 cells thick: {pct(b)})" for c, (a, b) in d.items()))
     return Claim("shapes MC, MN vs DP (max dz/h0) on finer grids", "; ".join(parts),
                  "report (does the difference shrink with dx?)", None)
+
+
+NOISE_CFLS = (0.45, 0.4)  # time steps of the shape-noise runs, next to the default CFL 0.5
+
+
+def shape_noise(key):
+    """How far apart are two final piles of the same criterion that differ only in the time step
+    (CFL 0.5 / 0.45 / 0.4)? The size of a max dz/h0 that is not the criterion's doing, to read
+    the MC / MN vs DP differences against: the constant-friction criteria are ill-posed (slip
+    lines), so a pile's surface carries steps that move with any perturbation. Also: do MC and MN
+    differ from DP by the same amount, at the same place, at CFL 0.45?"""
+    cells, h0 = G(key), CASES[key][1]
+    sec = Section(f"{key}: run-to-run spread of the shape measure (time step CFL 0.5 / "
+                  + " / ".join(f"{c:g}" for c in NOISE_CFLS) + ")",
+                  ["run", "criterion", "cfl"] + RUN_COLS + ["runout m", "max dz/h0 vs the criterion at CFL 0.5",
+                                                            "L1(h)", "largest at x (r) m, dz mm"])
+    sec.notes.append("The same criterion at three time steps on the grid of the criteria section. A pile's final "
+                     "surface against the same criterion's at CFL 0.5 (max |dz| / h0, L1(h), main piles as in the "
+                     "criteria section): differences that come from the time step alone, not from the yield criterion.")
+    et = {c: f"_cfl{c:g}" for c in NOISE_CFLS}
+    base = {c: crit_run(key, cells, c) for c in CRITERIA}
+    prof0 = {c: profile(r) for c, r in base.items()}
+    runs = [(c, 0.5, base[c]) for c in CRITERIA] + [("DP", f, crit_run(key, cells, "DP", (f"time.cfl={f:g}",), et[f]))
+                                                    for f in NOISE_CFLS]
+    runs += [(c, NOISE_CFLS[0], crit_run(key, cells, c, (f"time.cfl={NOISE_CFLS[0]:g}",), et[NOISE_CFLS[0]]))
+             for c in ("MC", "MN")]
+    self_d = {}
+    for c, f, r in runs:
+        p = profile(r)
+        d = shape_difference(p, prof0[c], h0)
+        x, _, dz = where_largest(p, prof0[c])
+        self_d[(c, f)] = d[0]
+        sec.rows.append([r.name, c, f"{f:g}"] + r.cols() + [f3(r.probe["runout"]), pct(d[0]), pct(d[1]),
+                                                             f"{x:.4f}, {1e3 * dz:+.2f}"])
+    dp_self = [self_d[("DP", f)] for f in NOISE_CFLS]
+    sec.claims.append(Claim("DP against DP at CFL " + " / ".join(f"{f:g}" for f in NOISE_CFLS) + " (max dz/h0)",
+                            " / ".join(pct(x) for x in dp_self), "report (a difference the criterion did not make)", None))
+    f = NOISE_CFLS[0]
+    dp_f = profile(crit_run(key, cells, "DP", (f"time.cfl={f:g}",), et[f]))
+    parts = []
+    for c in ("MC", "MN"):
+        at05 = shape_difference(prof0[c], prof0["DP"], h0)[0]
+        pf = profile(crit_run(key, cells, c, (f"time.cfl={f:g}",), et[f]))
+        atf = shape_difference(pf, dp_f, h0)[0]
+        x05, _, dz05 = where_largest(prof0[c], prof0["DP"])
+        xf, _, dzf = where_largest(pf, dp_f)
+        parts.append(f"{c} {pct(at05)} / {pct(atf)} (largest at {x05:.3f} / {xf:.3f} m, {1e3 * dz05:+.2f} / {1e3 * dzf:+.2f} mm; "
+                     f"{c} against itself {pct(self_d[(c, f)])})")
+    sec.claims.append(Claim(f"MC, MN vs DP (max dz/h0) at CFL 0.5 / {f:g}", "; ".join(parts),
+                            "report (is the criteria's difference the same at both time steps, and above the spread?)", None))
+    return sec
+
+
+def shape_noise_a05():
+    return shape_noise("a05")
+
+
+def shape_noise_ring():
+    return shape_noise("ring")
 
 
 def criteria_a05():
@@ -1475,7 +1540,8 @@ def edge_means():
 
 EXPERIMENTS = {f.__name__: f for f in (edge_means, criteria_a05, criteria_a2, criteria_ring, shape_measures, dissipation, shear_bands, grid_c4, grid_a05,
                                       timestep, viscosity_passes, thesis_mode, pressure_modes, nu_max, smooth_base, friction_models, c4_timing, c4_pressure,
-                                      runout_scaling, lode_strain_rate, regularised_mu_i, wall_normal_stress, reproducibility)}
+                                      runout_scaling, lode_strain_rate, regularised_mu_i, wall_normal_stress, shape_noise_a05,
+                                      shape_noise_ring, reproducibility)}
 
 
 def shown(path):
