@@ -60,6 +60,20 @@ def test_check_names_the_edge_viscosity_in_use(example, overrides, shown):
     check_shows(example, overrides, shown)
 
 
+@pytest.mark.parametrize("example, overrides, shown", [
+    ("dam_break.toml", [], "layered (auto)"),  # Newtonian, gravity along y
+    ("dam_break.toml", ['physics.gravity_density="momentum"'], "momentum (momentum)"),
+    ("dam_break.toml", ["physics.gravity=[1.0,-9.81]"], "momentum (auto)"),  # tilted: no stacking axis
+    ("balmforth_kerswell.toml", [], "momentum (auto)"),  # granular: as validated
+    ("balmforth_kerswell.toml", ['physics.gravity_density="layered"'], "layered (layered)"),
+])
+def test_check_names_the_gravity_density_in_use(example, overrides, shown):
+    """physics.gravity_density "auto" (the default) resolves per case; `slidewave check` prints
+    what it resolved to on the gravity_density row."""
+    row = [ln for ln in check_output(example, overrides).splitlines() if "gravity_density" in ln]
+    assert len(row) == 1 and shown in row[0], row
+
+
 MC = 'materials.sand.viscosity={model="mohr_coulomb", phi=36.5, nu_min=1e-5, nu_max=1.0}'
 
 

@@ -24,45 +24,45 @@ def _hydrostatic(grid, rho_cells, g=G):
 
 @pytest.mark.parametrize("level", [0.25, 0.2])
 def test_water_air_at_rest_stays_at_rest(level):
-    """1 s of water under air: |u| < 1e-6 m/s; p hydrostatic to 1e-8 (relative to its maximum).
+    """1 s of water under air: |u| < 1e-6 m/s; p hydrostatic to 1e-8 (relative to its maximum),
+    asserted 1e-12 for the exact continuous hydrostatic pressure at the cell centres.
 
-    level 0.25 puts the surface on a cell face (the discrete and the exact hydrostatic pressure
-    coincide); 0.2 puts it inside a cell row (compared with the discrete hydrostatic state).
-    """
+    level 0.25 puts the surface on a cell face; 0.2 inside a cell row (0.4 of a row). The
+    default gravity density here ("auto": "layered", each cell's components stacked by density
+    along g for the faces' weight) rests with the exact hydrostatic pressure in both: measured
+    1e-15 for 0.2 (until 2026-12-25 "momentum" was the default, exact only against its own
+    discrete state: the test below)."""
     case = make_case(
         initial={"background": "air", "regions": [{"component": "water", "shape": "below", "level": level}]},
         boundaries={"y_hi": {"type": "open"}},
         time={"end": 1.0, "dt_max": 0.02, "dt_init": 0.02},
     )
     model, geom, s, infos = simulate(case)
+    assert model.phys.gravity_density == "layered"
     umax = max(float(np.abs(np.asarray(x)).max()) for x in s.u)
     assert umax < 1e-6
-    rho = np.asarray(model.density(s.alpha))
-    p_h = _hydrostatic(model.grid, rho)
-    err = np.abs(np.asarray(s.p) - p_h).max() / p_h.max()
-    assert err < 1e-8
-    if level == 0.25:
-        z = model.grid.centers(1)
-        H = model.grid.hi[1]
-        exact = np.where(z > level, 1.0 * G * (H - z), 1.0 * G * (H - level) + 1000.0 * G * (level - z))
-        assert np.abs(np.asarray(s.p) - exact[None, :]).max() / exact.max() < 1e-8
-
-
-def test_layered_gravity_density_makes_the_rest_state_exact_inside_a_cell_row():
-    """With ``physics.gravity_density = "layered"`` a surface inside a cell row (level 0.2 m,
-    0.4 of a row) is at rest with the exact continuous hydrostatic pressure at the cell centres,
-    not the discrete one of cells whose mass is spread over them: measured 1e-15 relative after
-    1 s, |u| = 0 (the momentum default is exact only against its own discrete state)."""
-    case = make_case(
-        initial={"background": "air", "regions": [{"component": "water", "shape": "below", "level": 0.2}]},
-        boundaries={"y_hi": {"type": "open"}}, physics={"gravity_density": "layered"},
-        time={"end": 1.0, "dt_max": 0.02, "dt_init": 0.02})
-    model, geom, s, infos = simulate(case)
-    assert max(float(np.abs(np.asarray(x)).max()) for x in s.u) < 1e-12
     z = model.grid.centers(1)
     H = model.grid.hi[1]
-    exact = np.where(z > 0.2, 1.0 * G * (H - z), 1.0 * G * (H - 0.2) + 1000.0 * G * (0.2 - z))
-    assert np.abs(np.asarray(s.p) - exact[None, :]).max() / exact.max() < 1e-12
+    exact = np.where(z > level, 1.0 * G * (H - z), 1.0 * G * (H - level) + 1000.0 * G * (level - z))
+    err = np.abs(np.asarray(s.p) - exact[None, :]).max() / exact.max()
+    print(f"rest, level {level}: |u| {umax:.1e} m/s, p against the exact hydrostatic {err:.1e}")
+    assert err < 1e-12
+
+
+def test_momentum_gravity_density_rests_with_its_discrete_hydrostatic_state():
+    """With ``physics.gravity_density = "momentum"`` (the face's momentum density, which spreads
+    each cell's mass over the cell; what granular cases take) a surface inside a cell row (level
+    0.2 m) rests with the discrete hydrostatic pressure of that spread mass: |u| < 1e-6 m/s, p to
+    1e-8 of it (not the exact continuous one, which the layered default reaches, above)."""
+    case = make_case(
+        initial={"background": "air", "regions": [{"component": "water", "shape": "below", "level": 0.2}]},
+        boundaries={"y_hi": {"type": "open"}}, physics={"gravity_density": "momentum"},
+        time={"end": 1.0, "dt_max": 0.02, "dt_init": 0.02})
+    model, geom, s, infos = simulate(case)
+    assert max(float(np.abs(np.asarray(x)).max()) for x in s.u) < 1e-6
+    rho = np.asarray(model.density(s.alpha))
+    p_h = _hydrostatic(model.grid, rho)
+    assert np.abs(np.asarray(s.p) - p_h).max() / p_h.max() < 1e-8
 
 
 def test_a_jitted_step_compiles_once():
@@ -274,14 +274,16 @@ def test_standing_wave_keeps_the_linear_period_and_amplitude(gravity_density):
     its amplitude stays (water's viscous decay 2 nu k^2 = 2e-5 1/s is nothing over 4.5 s).
     Measured (the mode-1 Fourier amplitude of the column depths, zero crossings): T +0.25 % at
     32 x 16 and -0.20 % at 64 x 32; half-cycle peaks 1.000 ... 1.009 and 1.002 ... 1.012 of A.
-    With the default ``physics.gravity_density = "momentum"`` the air at the surface runs at
+    With ``physics.gravity_density = "momentum"`` (everywhere the default until 2026-12-25; now
+    only in granular cases and with tilted gravity) the air at the surface runs at
     0.4 m/s within 0.1 s and up to 1.2 m/s (the wave's own orbital speed A omega is 0.022 m/s):
     printed, not asserted. It starts in the first step (5.3 m/s^2 on the face beside a cell
     holding a 0.008 sliver of water, whose weight the cell pressure puts at its centre) and sets
     the time step at 64 x 32 (597 steps for 450 at dt_max). With "layered" (each cell's contents
     stacked by density along g for the faces' weight) the air stays at 0.045 m/s (64 x 32:
     0.063), the period is +0.10 % (32 x 16) and -0.002 % (64 x 32) and the peaks 0.998 ... 1.000
-    of A (the momentum default's grow to 1.009)."""
+    of A (momentum's grow to 1.009). "auto", the default, resolves to "layered" here
+    (``test_check_names_the_gravity_density_in_use``)."""
     L, H, h, A = 1.0, 0.5, 0.25, 0.005
     xs = np.linspace(0.0, L, 201)
     surface = [[float(x), float(h + A * np.cos(np.pi * x / L))] for x in xs[::-1]]

@@ -38,6 +38,7 @@ def test_dam_break_conserves_each_component(dam_break_run):
                 "dt", "volumes", "probes"):
         assert key in on_disk
     assert on_disk["edge_viscosity"] == "harmonic"  # "auto" in a Newtonian-only case
+    assert on_disk["gravity_density"] == "layered"  # "auto" with gravity along y and no granular material
     assert (out / "fields.pvd").exists() and (out / "probes" / "front.csv").exists()
 
 

@@ -16,7 +16,8 @@ import numpy as np
 
 from . import __version__
 from .grid.mac import Grid
-from .models.two_component import Geometry, Inlet, Model, Numerics, Physics, State, atmosphere_pressure, edge_mean
+from .models.two_component import (Geometry, Inlet, Model, Numerics, Physics, State, atmosphere_pressure, edge_mean,
+                                   gravity_density_mode)
 from .numerics.boundary import all_neumann, periodic_axes
 from .numerics.kinematics import cell_velocity, strain_rate_norm
 from .rheology.kinematics import strain_rate
@@ -298,7 +299,9 @@ def build(case):
     phys = Physics(rho=rho, mu=mu, gravity=tuple(float(g) for g in case.gravity), viscosity_models=models,
                    effective_pressure=case.physics.effective_pressure,
                    basal_pressure=case.physics.basal_pressure, edge_viscosity=case.physics.edge_viscosity,
-                   lode_strain_rate=case.physics.lode_strain_rate, gravity_density=case.physics.gravity_density,
+                   lode_strain_rate=case.physics.lode_strain_rate,
+                   gravity_density=gravity_density_mode(case.physics.gravity_density, any(m is not None for m in models),
+                                                        case.gravity),
                    wall_normal_stress=case.physics.wall_normal_stress,
                    open_total_pressure=_open_total_pressure(case), open_hydrostatic=_open_hydrostatic(case),
                    p_hydrostatic=hydrostatic_pore_pressure(case, grid), pressure_ref=_pressure_ref(case, grid))
@@ -368,6 +371,8 @@ def describe_case(case) -> dict[str, Any]:
     rho, _, models = _materials(case, list(case.component_names))
     granular = any(m is not None for m in models)
     out["edge_viscosity"] = f"{edge_mean(case.physics.edge_viscosity, granular)} ({case.physics.edge_viscosity})"
+    gd = case.physics.gravity_density
+    out["gravity_density"] = f"{gravity_density_mode(gd, granular, case.gravity)} ({gd})"
     n = case.time.viscosity_passes
     if granular:
         grad = "; predicted pressure gradient" if case.time.predicted_pressure_gradient else ""
@@ -781,6 +786,8 @@ def run_case(case, out_dir: Path, restart: bool = False, progress: bool = True,
         },
         # the shear-edge mean "auto" resolved to (physics.edge_viscosity): what a rerun must match
         "edge_viscosity": model.vsolve.edge_mean,
+        # the same for physics.gravity_density
+        "gravity_density": model.phys.gravity_density,
         "volumes": {c: {"initial": float(vol0[k]), "final": float(vol1[k])} for k, c in enumerate(components)},
         "probes": pw.final_values(),
         "cell_steps_per_s": grid.ncells * len(stats.dts) / stats.t_step if stats.t_step > 0 else None,

@@ -581,16 +581,17 @@ class Physics(_Model):
                                 'gradients (||D|| and the pressure stay the cell\'s); "cell" (before 2026-12-17) takes '
                                 'each cell\'s own MAC strain rate, whose normal components come from its own faces '
                                 'alone, which let slip lines one cell wide grow along the grid diagonal')
-    gravity_density: Literal["momentum", "layered"] = Field(
-        "momentum", description='"momentum" (default) or "layered": the density gravity acts on at a face. '
-                                '"momentum" takes the face\'s own (advected) density, which treats each cell\'s '
-                                'mass as spread over the cell, so a cell holding a sliver of water at its bottom '
-                                'puts that water\'s weight at its centre and its pressure stands above the air\'s '
-                                'beside it: at a sloping surface that drives spurious air currents (0.4-1.2 m/s '
-                                'above a 5 mm standing wave). "layered" stacks each cell\'s components by density '
-                                'along gravity and weighs each face\'s control volume (the halves of its two cells) '
-                                'with that stacking; gravity along one axis only. Experimental: not validated on '
-                                'the granular cases')
+    gravity_density: Literal["auto", "momentum", "layered"] = Field(
+        "auto", description='"auto" (default), "momentum" or "layered": the density gravity acts on at a face. '
+                            '"momentum" takes the face\'s own (advected) density, which treats each cell\'s '
+                            'mass as spread over the cell, so a cell holding a sliver of water at its bottom '
+                            'puts that water\'s weight at its centre and its pressure stands above the air\'s '
+                            'beside it: at a sloping surface that drives spurious air currents (0.4-1.2 m/s '
+                            'above a 5 mm standing wave). "layered" stacks each cell\'s components by density '
+                            'along gravity and weighs each face\'s control volume (the halves of its two cells) '
+                            'with that stacking; gravity along one axis only. "auto": layered in cases without '
+                            'a granular material whose gravity is along one axis, momentum otherwise (the '
+                            'granular validation was made with momentum; before 2026-12-25 momentum everywhere)')
     wall_normal_stress: Literal["traction", "pressure"] = Field(
         "traction", description='"traction" (default) or "pressure": the normal stress that Coulomb friction walls '
                                 '(mu_wall, wall_law "coulomb") multiply by mu_wall. "traction" takes the normal '

@@ -118,7 +118,7 @@ class Physics:
     edge_viscosity: str = "auto"  # shear-edge mean: "harmonic", "arithmetic", "layered", "auto" (layered if granular)
     lode_strain_rate: str = "filtered"  # "filtered" or "cell": the D whose Lode angle MC / MN take (filtered_121)
     wall_normal_stress: str = "traction"  # Coulomb friction walls: "traction" (p - 2 eta D_nn) or "pressure" (p)
-    gravity_density: str = "momentum"  # "momentum" or "layered" (Model.gravity_density)
+    gravity_density: str = "momentum"  # "momentum" or "layered" (Model.gravity_density; resolved, not "auto")
     # per axis (lo, hi): open sides whose inflow sees the atmosphere's total pressure (see
     # Model.pressure_gradient); () = all of them
     open_total_pressure: tuple = ()
@@ -162,6 +162,18 @@ class Numerics:
     # runout 0.404023 / 0.404023 / 0.404022 / 0.404156 m, the final solves' iterations unchanged;
     # at CFL 0.05, 1e-7 / 1e-4: runout 0.40015 / 0.40040 m (predictor viscous iterations 11.0 / 2.6)
     predictor_tol: float = 1e-4
+
+
+def gravity_density_mode(gravity_density: str, granular: bool, gravity) -> str:
+    """The gravity density a case gets: "momentum" or "layered" ("auto": layered without a
+    granular material when gravity is along one axis, else momentum). Granular cases keep
+    "momentum" under "auto" until their validation (validation/collapses.py) is rerun with the
+    layered stacking (side by side on C2-C4 it moved their must-show numbers by up to about half
+    a point, README "Status")."""
+    if gravity_density == "auto":
+        one_axis = sum(float(g) != 0.0 for g in gravity) == 1
+        return "layered" if one_axis and not granular else "momentum"
+    return gravity_density
 
 
 def edge_mean(edge_viscosity: str, granular: bool) -> str:
