@@ -591,7 +591,8 @@ class Physics(_Model):
                             'along gravity and weighs each face\'s control volume (the halves of its two cells) '
                             'with that stacking; gravity along one axis only. "auto": layered in cases without '
                             'a granular material whose gravity is along one axis, momentum otherwise (the '
-                            'granular validation was made with momentum; before 2026-12-25 momentum everywhere)')
+                            'granular validation was made with momentum, and two of its time-step claims fail '
+                            'with layered; before 2026-12-25 momentum everywhere)')
     wall_normal_stress: Literal["traction", "pressure"] = Field(
         "traction", description='"traction" (default) or "pressure": the normal stress that Coulomb friction walls '
                                 '(mu_wall, wall_law "coulomb") multiply by mu_wall. "traction" takes the normal '

@@ -167,9 +167,9 @@ class Numerics:
 def gravity_density_mode(gravity_density: str, granular: bool, gravity) -> str:
     """The gravity density a case gets: "momentum" or "layered" ("auto": layered without a
     granular material when gravity is along one axis, else momentum). Granular cases keep
-    "momentum" under "auto" until their validation (validation/collapses.py) is rerun with the
-    layered stacking (side by side on C2-C4 it moved their must-show numbers by up to about half
-    a point, README "Status")."""
+    "momentum" under "auto": their validation was made with it, and rerun with the layered
+    stacking two of its time-step claims fail (C4 96x40 runout CFL 0.5 vs 0.05 1.51 %, C2 a = 1/2
+    thesis mode 1.19 % of h0; validation/collapses_layered.md)."""
     if gravity_density == "auto":
         one_axis = sum(float(g) != 0.0 for g in gravity) == 1
         return "layered" if one_axis and not granular else "momentum"
