@@ -98,7 +98,13 @@ THESIS_C4_HOURS, THESIS_C4_CORES, OUR_CORES = 6.9, 8, 2
 MIN_RATE = 0.1  # 1/s: cells slower than this are not "within the slide that moves"
 # extra: --set overrides given to every run (e.g. a default to be changed, tried on the whole
 # validation in its own --out folder)
-S = {"quick": False, "out": HERE / "runs" / "collapses", "force": False, "extra": []}
+S = {"quick": False, "out": HERE / "runs" / "collapses", "force": False, "extra": [], "png": HERE / "collapses"}
+
+
+def png(name) -> Path:
+    """Where a plot goes: validation/collapses_<name>.png, or beside the --md report and named
+    after it when --set overrides are given (so they do not replace the default runs' plots)."""
+    return S["png"].parent / f"{S['png'].name}_{name}.png"
 RUNS: dict = {}  # name -> Run
 PPG = ["time.predicted_pressure_gradient=true"]
 
@@ -482,7 +488,7 @@ def plot_profiles(fname, curves, title, xlabel="x (r) [m]"):
     ax.set(xlabel=xlabel, ylabel="surface z_s [m]", title=title)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(HERE / f"collapses_{fname}.png", dpi=120)
+    fig.savefig(png(fname), dpi=120)
     plt.close(fig)
 
 
@@ -742,7 +748,7 @@ def dissipation():
             frac[key, c] = float(e[inside].sum() / e.sum())
             curves[f"{key} {c}"] = e
             sec.rows.append([r.name] + r.cols() + [f"{e.sum():.4g}", pct(frac[key, c])])
-    plot_dissipation_histogram(HERE / "collapses_dissipation.png", edges, curves)
+    plot_dissipation_histogram(png("dissipation"), edges, curves)
     low = min(frac[k, c] for k in ("a05", "ring") for c in CRITERIA)
     high = max(frac["a2", c] for c in CRITERIA)
     sec.claims.append(Claim("low collapses (a05, ring): energy in [-5, 5] deg", f"min {pct(low)}", "almost all (>= 80 %)", low >= 0.8))
@@ -771,7 +777,7 @@ def shear_bands():
         m = ax.pcolormesh(xn, zn, b.T, cmap=cmap, vmin=-0.5, vmax=3.5, shading="flat")
         ax.set(aspect="equal", ylim=(0, min(zn[-1], 2.2 * CASES[key][1])), title=f"{key} DP t={t:g} s", xlabel="r [m]", ylabel="z [m]")
     fig.colorbar(m, ax=axes, ticks=[0, 1, 2, 3], label="0 none, 1 ||D||>1/s, 2 |Lode|<=5, 3 both")
-    fig.savefig(HERE / "collapses_shear_bands.png", dpi=120)
+    fig.savefig(png("shear_bands"), dpi=120)
     plt.close(fig)
     sec.notes.append("band_class from the VTK field: 1 = shear band (||D|| > 1 1/s), 2 = |Lode| <= 5 deg, 3 = both. "
                      "'bands with Lode~0' = cells 3 / (cells 1 + cells 3).")
@@ -1167,7 +1173,7 @@ def c4_pressure():
         ax.set(ylabel="z [m]", title=f"t = {tt:.2f} s", aspect="equal", xlim=(0, 0.5), ylim=(0, 0.12))
     axes[-1].set_xlabel("x [m]")
     fig.colorbar(pm, ax=axes, label="total pressure p [Pa]", shrink=0.6)
-    fig.savefig(HERE / "collapses_c4_pressure.png", dpi=120)
+    fig.savefig(png("c4_pressure"), dpi=120)
     plt.close(fig)
     # the pile at rest (the last frame, still in f): the pressure at the first cell centre over the
     # weight of the column above it
@@ -1570,7 +1576,8 @@ def main(argv=None):
     bad = [n for n in names if n not in EXPERIMENTS]
     if bad:
         ap.error(f"unknown experiment(s) {bad}; choose from {list(EXPERIMENTS)}")
-    S.update(quick=args.quick, out=args.out, force=args.force, extra=list(args.extra))
+    S.update(quick=args.quick, out=args.out, force=args.force, extra=list(args.extra),
+             png=args.md.with_suffix("") if args.extra else HERE / "collapses")
     t0 = time.perf_counter()
     sections = []
     for n in names:
