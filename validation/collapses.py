@@ -657,9 +657,9 @@ def shape_noise(key):
                                                     for f in NOISE_CFLS]
     runs += [(c, NOISE_CFLS[0], crit_run(key, cells, c, (f"time.cfl={NOISE_CFLS[0]:g}",), et[NOISE_CFLS[0]]))
              for c in ("MC", "MN")]
-    self_d = {}
+    self_d, prof = {}, {}
     for c, f, r in runs:
-        p = profile(r)
+        p = prof[(c, f)] = profile(r)
         d = shape_difference(p, prof0[c], h0)
         x, _, dz = where_largest(p, prof0[c])
         self_d[(c, f)] = d[0]
@@ -669,11 +669,11 @@ def shape_noise(key):
     sec.claims.append(Claim("DP against DP at CFL " + " / ".join(f"{f:g}" for f in NOISE_CFLS) + " (max dz/h0)",
                             " / ".join(pct(x) for x in dp_self), "report (a difference the criterion did not make)", None))
     f = NOISE_CFLS[0]
-    dp_f = profile(crit_run(key, cells, "DP", (f"time.cfl={f:g}",), et[f]))
+    dp_f = prof[("DP", f)]
     parts = []
     for c in ("MC", "MN"):
         at05 = shape_difference(prof0[c], prof0["DP"], h0)[0]
-        pf = profile(crit_run(key, cells, c, (f"time.cfl={f:g}",), et[f]))
+        pf = prof[(c, f)]
         atf = shape_difference(pf, dp_f, h0)[0]
         x05, _, dz05 = where_largest(prof0[c], prof0["DP"])
         xf, _, dzf = where_largest(pf, dp_f)
